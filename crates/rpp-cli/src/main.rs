@@ -1,0 +1,2 @@
+//! `rpp`: the command line front end.
+fn main() {}

@@ -1,0 +1,469 @@
+//! The plan (SPEC §7): what the planner returns, its metrics, and its JSON document `rpp-plan/1`.
+
+use crate::collision::{CollisionModel, Obstacle};
+use crate::motion::Interpolation;
+use crate::pose::{pose_from_xyz_rpy, rpy_to_rotation, wrap_deg};
+use crate::robot::Robot;
+use crate::scene::{Mode, SearchKind, Selection};
+use crate::search::dyna_q::{EpisodeStats, Reward};
+use nalgebra::UnitQuaternion;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// The format tag of the plan JSON.
+pub const FORMAT: &str = "rpp-plan/1";
+
+/// One DH row in degrees, as the plan JSON carries it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DhRowDeg {
+    /// `alpha[i-1]`, degrees.
+    pub alpha_deg: f64,
+    /// `a[i-1]`, metres.
+    pub a: f64,
+    /// `d[i]`, metres.
+    pub d: f64,
+    /// Joint offset, degrees.
+    pub offset_deg: f64,
+    /// Lower limit, degrees.
+    pub min_deg: f64,
+    /// Upper limit, degrees.
+    pub max_deg: f64,
+}
+
+/// The robot block: enough to check a plan on its own.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RobotInfo {
+    /// Preset or scene name of the arm.
+    pub name: String,
+    /// Modified DH table.
+    pub dh: Vec<DhRowDeg>,
+    /// Capsule radius (of link 1; see `link_radii` for all).
+    pub link_radius: f64,
+    /// Capsule radius of each link 1..6.
+    pub link_radii: [f64; 6],
+    /// Eq. 11 weights.
+    pub weights: [f64; 6],
+    /// Envelope model.
+    pub collision_model: CollisionModel,
+    /// Safety factor k.
+    pub safety_factor: f64,
+    /// Singular when `|det J| <= singularity_eps`.
+    pub singularity_eps: f64,
+}
+
+impl RobotInfo {
+    /// The block for an arm and its collision settings.
+    pub fn new(robot: &Robot, collision_model: CollisionModel, safety_factor: f64, singularity_eps: f64) -> Self {
+        RobotInfo {
+            name: robot.name().to_string(),
+            dh: robot
+                .joints()
+                .iter()
+                .map(|j| DhRowDeg {
+                    alpha_deg: clean(j.alpha.to_degrees()),
+                    a: j.a,
+                    d: j.d,
+                    offset_deg: clean(j.offset.to_degrees()),
+                    min_deg: clean(j.min.to_degrees()),
+                    max_deg: clean(j.max.to_degrees()),
+                })
+                .collect(),
+            link_radius: robot.link_radii()[0],
+            link_radii: *robot.link_radii(),
+            weights: *robot.weights(),
+            collision_model,
+            safety_factor,
+            singularity_eps,
+        }
+    }
+}
+
+/// The planner block.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PlannerInfo {
+    /// Phase-1 search.
+    pub search: SearchKind,
+    /// Phase-1 reward.
+    pub reward: Reward,
+    /// Motion interpolation between nodes.
+    pub interpolation: Interpolation,
+    /// Phase-2 selection rule.
+    pub selection: Selection,
+    /// Sample spacing of motions, metres.
+    pub motion_step_m: f64,
+    /// Largest joint change between samples, degrees.
+    pub max_joint_step_deg: f64,
+    /// RNG seed.
+    pub seed: u64,
+    /// Dyna-Q episodes.
+    pub episodes: usize,
+    /// Dyna-Q simulated updates per real step.
+    pub planning_steps: usize,
+    /// Learning rate.
+    pub alpha: f64,
+    /// Discount.
+    pub gamma: f64,
+    /// Posture increment, degrees.
+    pub posture_step_deg: f64,
+    /// Lattice spacing, metres.
+    pub lattice_step_m: f64,
+    /// Limit on Phase-1 reruns.
+    pub max_alternations: usize,
+}
+
+/// An obstacle as the plan JSON writes it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum ObstacleInfo {
+    /// A ball.
+    Sphere {
+        /// Centre.
+        center: [f64; 3],
+        /// Radius.
+        radius: f64,
+    },
+    /// An axis-aligned box.
+    Box {
+        /// Centre.
+        center: [f64; 3],
+        /// Half edge lengths.
+        half_extents: [f64; 3],
+    },
+}
+
+impl From<&Obstacle> for ObstacleInfo {
+    fn from(o: &Obstacle) -> Self {
+        match o {
+            Obstacle::Sphere { center, radius } => ObstacleInfo::Sphere { center: (*center).into(), radius: *radius },
+            Obstacle::Box { center, half_extents } => {
+                ObstacleInfo::Box { center: (*center).into(), half_extents: (*half_extents).into() }
+            }
+        }
+    }
+}
+
+/// The start block: a position, and in FP mode the given orientation.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StartInfo {
+    /// Position, metres.
+    pub position: [f64; 3],
+    /// Orientation (FP mode only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rpy_deg: Option<[f64; 3]>,
+}
+
+/// The target block.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TargetInfo {
+    /// Position, metres.
+    pub position: [f64; 3],
+    /// Orientation, degrees.
+    pub rpy_deg: [f64; 3],
+}
+
+/// What every plan document carries, success or failure.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PlanHeader {
+    /// Scene name.
+    pub scene: String,
+    /// `rpp` or `fp`.
+    pub mode: Mode,
+    /// The start.
+    pub start: StartInfo,
+    /// The target.
+    pub target: TargetInfo,
+    /// The arm and collision settings.
+    pub robot: RobotInfo,
+    /// Planner settings.
+    pub planner: PlannerInfo,
+    /// The obstacles.
+    pub obstacles: Vec<ObstacleInfo>,
+}
+
+/// One node of the path, in execution order.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Node {
+    /// Lattice position, metres.
+    pub position: [f64; 3],
+    /// Accumulated RPY (each angle wrapped to (-180, 180]), degrees; the orientation is `Rz Ry Rx` of it.
+    pub rpy_deg: [f64; 3],
+    /// Joint configuration, degrees.
+    pub joints_deg: [f64; 6],
+}
+
+/// One trajectory sample.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Sample {
+    /// Segment k runs from node k to node k+1.
+    pub segment: usize,
+    /// Joint configuration, degrees.
+    pub joints_deg: [f64; 6],
+}
+
+/// How far the reached pose is from the target.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct PoseError {
+    /// Position error, metres.
+    pub position_m: f64,
+    /// Rotation error, degrees.
+    pub rotation_deg: f64,
+}
+
+/// Phase-1 figures.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Phase1Metrics {
+    /// The search used.
+    pub search: SearchKind,
+    /// Episodes run (of the last Phase-1 run; 0 for A*).
+    pub episodes: usize,
+    /// Convergence episode of the last run (`null` when it never converged or for A*).
+    pub converged_episode: Option<usize>,
+    /// A* optimum length on the final lattice, metres.
+    pub optimal_length_m: Option<f64>,
+    /// Fewest moves on the final lattice.
+    pub min_steps: Option<usize>,
+    /// Length of the Phase-1 path that was used, metres.
+    pub path_length_m: Option<f64>,
+    /// Phase-1 runs (1 + alternations).
+    pub runs: usize,
+    /// Time in Phase 1 over all runs, seconds.
+    pub time_s: f64,
+}
+
+/// Plan metrics (SPEC §7).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Metrics {
+    /// Cartesian length of the node path, metres.
+    pub path_length_m: f64,
+    /// Number of nodes.
+    pub nodes: usize,
+    /// Phase-1 reruns caused by Phase-2 failures.
+    pub alternations: usize,
+    /// max - min of each joint over the trajectory, degrees.
+    pub joint_range_deg: [f64; 6],
+    /// Mean of the first three ranges.
+    pub mean_range_joints_1_3_deg: f64,
+    /// Eq. 11 objective summed over consecutive nodes, degrees.
+    pub weighted_joint_motion_deg: f64,
+    /// Summed absolute change of each joint along the trajectory, degrees.
+    pub joint_travel_deg: [f64; 6],
+    /// Rotation angle between consecutive node orientations, degrees.
+    pub posture_change_deg: Vec<f64>,
+    /// Reached pose vs the target.
+    pub target_pose_error: PoseError,
+    /// Phase-1 figures.
+    pub phase1: Phase1Metrics,
+    /// Time in Phase 2 (and pruning), seconds.
+    pub phase2_time_s: f64,
+    /// Wall time of the whole plan, seconds.
+    pub total_time_s: f64,
+}
+
+/// A successful plan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// Scene, robot, planner and obstacle blocks.
+    pub header: PlanHeader,
+    /// Nodes, start first.
+    pub nodes: Vec<Node>,
+    /// Samples, start first.
+    pub trajectory: Vec<Sample>,
+    /// Figures.
+    pub metrics: Metrics,
+    /// Per-episode statistics of the last Dyna-Q run (empty for A*): the paper's Fig. 6.
+    pub learning_curve: Vec<EpisodeStats>,
+}
+
+/// The `kind` of a failed plan (SPEC §7).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureKind {
+    /// No valid configuration at the target (out of reach, limits, singular, collision).
+    TargetInfeasible,
+    /// No valid configuration at the start.
+    StartInfeasible,
+    /// Phase 1 found no lattice path (start or goal walled off).
+    Phase1NoPath,
+    /// The greedy roll-out after training does not reach the goal.
+    Phase1NotConverged,
+    /// Phase 2 kept failing until `max_alternations` ran out.
+    MaxAlternations,
+}
+
+impl FailureKind {
+    /// The snake_case name of the JSON.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            FailureKind::TargetInfeasible => "target_infeasible",
+            FailureKind::StartInfeasible => "start_infeasible",
+            FailureKind::Phase1NoPath => "phase1_no_path",
+            FailureKind::Phase1NotConverged => "phase1_not_converged",
+            FailureKind::MaxAlternations => "max_alternations",
+        }
+    }
+}
+
+/// A node Phase 2 could not place, with the count of each rejection reason.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BlockedNode {
+    /// Lattice position, metres.
+    pub position: [f64; 3],
+    /// Reason key (`no_ik`, `limits:j4`, `singular`, `collision:O2->M2`, `jump`) → count.
+    pub reasons: BTreeMap<String, usize>,
+}
+
+/// A planning failure: its kind, a message, the blocked nodes and the partial plan document.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanFailure {
+    /// What failed.
+    pub kind: FailureKind,
+    /// One sentence.
+    pub message: String,
+    /// Nodes blocked along the way, in the order they were blocked.
+    pub blocked: Vec<BlockedNode>,
+    /// Header and whatever metrics were measured.
+    pub header: PlanHeader,
+    /// Metrics so far (path empty).
+    pub metrics: Metrics,
+}
+
+impl fmt::Display for PlanFailure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "planning failed ({}): {}", self.kind.as_str(), self.message)?;
+        if !self.blocked.is_empty() {
+            write!(f, "\nblocked nodes:")?;
+            for b in &self.blocked {
+                let reasons: Vec<String> = b.reasons.iter().map(|(k, v)| format!("{k} x{v}")).collect();
+                write!(
+                    f,
+                    "\n  [{}, {}, {}]: {}",
+                    fmt_num(b.position[0]),
+                    fmt_num(b.position[1]),
+                    fmt_num(b.position[2]),
+                    if reasons.is_empty() { "no candidate".to_string() } else { reasons.join(", ") }
+                )?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for PlanFailure {}
+
+#[derive(Serialize)]
+struct ErrorDoc<'a> {
+    kind: FailureKind,
+    message: &'a str,
+    blocked: &'a [BlockedNode],
+}
+
+#[derive(Serialize)]
+struct PlanDoc<'a> {
+    format: &'static str,
+    status: &'static str,
+    error: Option<ErrorDoc<'a>>,
+    #[serde(flatten)]
+    header: &'a PlanHeader,
+    nodes: &'a [Node],
+    trajectory: &'a [Sample],
+    metrics: &'a Metrics,
+}
+
+impl Plan {
+    /// The plan JSON of SPEC §7, pretty-printed.
+    pub fn to_json(&self) -> String {
+        let doc = PlanDoc {
+            format: FORMAT,
+            status: "ok",
+            error: None,
+            header: &self.header,
+            nodes: &self.nodes,
+            trajectory: &self.trajectory,
+            metrics: &self.metrics,
+        };
+        serde_json::to_string_pretty(&doc).expect("plan serialises")
+    }
+}
+
+impl PlanFailure {
+    /// The failed-plan JSON of SPEC §7 (`status: "failed"`, empty nodes and trajectory).
+    pub fn to_json(&self) -> String {
+        let doc = PlanDoc {
+            format: FORMAT,
+            status: "failed",
+            error: Some(ErrorDoc { kind: self.kind, message: &self.message, blocked: &self.blocked }),
+            header: &self.header,
+            nodes: &[],
+            trajectory: &[],
+            metrics: &self.metrics,
+        };
+        serde_json::to_string_pretty(&doc).expect("plan serialises")
+    }
+}
+
+fn fmt_num(x: f64) -> String {
+    if x == x.round() {
+        format!("{x:.0}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// Rounds away float noise of degree conversions (89.99999999999999 → 90) so files read cleanly.
+pub fn clean(x: f64) -> f64 {
+    let r = (x * 1e9).round() / 1e9;
+    if r == 0.0 {
+        0.0
+    } else {
+        r
+    }
+}
+
+/// The path figures of SPEC §7 from nodes and trajectory (radians in, degrees out).
+///
+/// `node_q` and `node_rpy` are per node (execution order); `samples` is the whole trajectory.
+pub fn path_metrics(
+    robot: &Robot,
+    positions: &[[f64; 3]],
+    node_rpy: &[[f64; 3]],
+    node_q: &[[f64; 6]],
+    samples: &[[f64; 6]],
+) -> (f64, [f64; 6], f64, [f64; 6], Vec<f64>) {
+    let path_length_m = positions
+        .windows(2)
+        .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2) + (w[1][2] - w[0][2]).powi(2)).sqrt())
+        .sum();
+    let mut range = [0.0; 6];
+    let mut travel = [0.0; 6];
+    for j in 0..6 {
+        let (lo, hi) = samples.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| (lo.min(q[j]), hi.max(q[j])));
+        range[j] = if samples.is_empty() { 0.0 } else { (hi - lo).to_degrees() };
+        travel[j] = samples.windows(2).map(|w| (w[1][j] - w[0][j]).abs()).sum::<f64>().to_degrees();
+    }
+    let weighted = node_q.windows(2).map(|w| robot.weighted_distance(&w[1], &w[0])).sum::<f64>().to_degrees();
+    let posture = node_rpy
+        .windows(2)
+        .map(|w| {
+            let a = UnitQuaternion::from_rotation_matrix(&rpy_to_rotation(w[0]));
+            let b = UnitQuaternion::from_rotation_matrix(&rpy_to_rotation(w[1]));
+            clean(a.angle_to(&b).to_degrees())
+        })
+        .collect();
+    (path_length_m, range, weighted, travel, posture)
+}
+
+/// Position and rotation error of `q` against a target pose.
+pub fn pose_error(robot: &Robot, q: &[f64; 6], target_xyz: [f64; 3], target_rpy: [f64; 3]) -> PoseError {
+    let want = pose_from_xyz_rpy(target_xyz, target_rpy);
+    let got = robot.fk(q);
+    PoseError {
+        position_m: (got.translation.vector - want.translation.vector).norm(),
+        rotation_deg: got.rotation.angle_to(&want.rotation).to_degrees(),
+    }
+}
+
+/// Degrees of an accumulated RPY triple, each wrapped to (-180, 180].
+pub fn rpy_deg_wrapped(rpy: [f64; 3]) -> [f64; 3] {
+    [clean(wrap_deg(rpy[0].to_degrees())), clean(wrap_deg(rpy[1].to_degrees())), clean(wrap_deg(rpy[2].to_degrees()))]
+}

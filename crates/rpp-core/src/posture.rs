@@ -1,0 +1,1 @@
+//! Posture candidates (being written).

@@ -1,0 +1,155 @@
+//! The arm: six revolute joints in modified (Craig) DH (SPEC §2), limits, capsule radii and
+//! joint weights. Immutable once built, shared by `&self` across Rayon workers.
+
+use crate::error::{Result, RppError};
+use crate::kinematics::ik::{detect_family, IkFamily};
+use nalgebra::Isometry3;
+use serde::{Deserialize, Serialize};
+
+/// One row of the modified DH table. Angles in radians, lengths in metres.
+///
+/// Link transform `T(i-1 -> i) = RotX(alpha) * TransX(a) * RotZ(theta + offset) * TransZ(d)`, where
+/// `alpha` and `a` are the paper's `alpha[i-1]`, `a[i-1]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DhJoint {
+    /// Twist `alpha[i-1]` between `z_{i-1}` and `z_i` about `x_{i-1}`, radians.
+    pub alpha: f64,
+    /// Length `a[i-1]` along `x_{i-1}`, metres.
+    pub a: f64,
+    /// Offset `d[i]` along `z_i`, metres.
+    pub d: f64,
+    /// Constant added to the joint variable, radians.
+    pub offset: f64,
+    /// Lower joint limit, radians.
+    pub min: f64,
+    /// Upper joint limit, radians.
+    pub max: f64,
+}
+
+impl DhJoint {
+    /// A row from degrees (the unit of scene files) and metres.
+    pub fn from_deg(alpha_deg: f64, a: f64, d: f64, offset_deg: f64, min_deg: f64, max_deg: f64) -> Self {
+        DhJoint {
+            alpha: alpha_deg.to_radians(),
+            a,
+            d,
+            offset: offset_deg.to_radians(),
+            min: min_deg.to_radians(),
+            max: max_deg.to_radians(),
+        }
+    }
+}
+
+/// Names of the built-in robots, for `Robot::preset`.
+pub const PRESETS: &[&str] = &["paper-6dof", "ur5e", "puma560"];
+
+/// A 6R arm.
+#[derive(Clone, Debug)]
+pub struct Robot {
+    name: String,
+    joints: [DhJoint; 6],
+    link_radii: [f64; 6],
+    weights: [f64; 6],
+    tool: Isometry3<f64>,
+    family: IkFamily,
+}
+
+impl Robot {
+    /// Builds and validates an arm; detects the IK family (errors if neither Pieper family).
+    pub fn new(name: impl Into<String>, joints: [DhJoint; 6], link_radius: f64, weights: [f64; 6]) -> Result<Self> {
+        for (i, j) in joints.iter().enumerate() {
+            let vals = [j.alpha, j.a, j.d, j.offset, j.min, j.max];
+            if vals.iter().any(|v| !v.is_finite()) {
+                return Err(RppError::InvalidInput(format!("joint {}: DH values must be finite", i + 1)));
+            }
+            if j.min > j.max {
+                return Err(RppError::InvalidInput(format!(
+                    "joint {}: min {:.3}° exceeds max {:.3}°",
+                    i + 1,
+                    j.min.to_degrees(),
+                    j.max.to_degrees()
+                )));
+            }
+        }
+        if !(link_radius.is_finite() && link_radius >= 0.0) {
+            return Err(RppError::InvalidInput(format!("link_radius must be finite and >= 0, got {link_radius}")));
+        }
+        if weights.iter().any(|w| !(w.is_finite() && *w >= 0.0)) {
+            return Err(RppError::InvalidInput(format!("weights must be finite and >= 0, got {weights:?}")));
+        }
+        let family = detect_family(&joints)?;
+        Ok(Robot { name: name.into(), joints, link_radii: [link_radius; 6], weights, tool: Isometry3::identity(), family })
+    }
+
+    /// A built-in arm by name (see [`PRESETS`]).
+    pub fn preset(name: &str) -> Result<Self> {
+        crate::presets::preset(name)
+    }
+
+    /// The same arm with another capsule radius for every link.
+    pub fn with_link_radius(mut self, r: f64) -> Result<Self> {
+        if !(r.is_finite() && r >= 0.0) {
+            return Err(RppError::InvalidInput(format!("link_radius must be finite and >= 0, got {r}")));
+        }
+        self.link_radii = [r; 6];
+        Ok(self)
+    }
+
+    /// The same arm with per-link capsule radii (`radii[i]` for link `i+1`).
+    pub fn with_link_radii(mut self, radii: [f64; 6]) -> Result<Self> {
+        if radii.iter().any(|r| !(r.is_finite() && *r >= 0.0)) {
+            return Err(RppError::InvalidInput(format!("link radii must be finite and >= 0, got {radii:?}")));
+        }
+        self.link_radii = radii;
+        Ok(self)
+    }
+
+    /// The same arm with other eq. 11 weights.
+    pub fn with_weights(mut self, w: [f64; 6]) -> Result<Self> {
+        if w.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+            return Err(RppError::InvalidInput(format!("weights must be finite and >= 0, got {w:?}")));
+        }
+        self.weights = w;
+        Ok(self)
+    }
+
+    /// Name (preset name or the scene's).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    /// The DH table.
+    pub fn joints(&self) -> &[DhJoint; 6] {
+        &self.joints
+    }
+    /// Capsule radius of each link.
+    pub fn link_radii(&self) -> &[f64; 6] {
+        &self.link_radii
+    }
+    /// The eq. 11 weights Ω.
+    pub fn weights(&self) -> &[f64; 6] {
+        &self.weights
+    }
+    /// The fixed transform after frame 6 (identity unless set).
+    pub fn tool(&self) -> &Isometry3<f64> {
+        &self.tool
+    }
+    /// The IK family detected from the DH table.
+    pub fn family(&self) -> IkFamily {
+        self.family
+    }
+
+    /// Whether every joint of `q` lies within its limits (with 1e-9 rad of slack for rounding).
+    pub fn within_limits(&self, q: &[f64; 6]) -> bool {
+        self.first_limit_violation(q).is_none()
+    }
+
+    /// Index (0-based) of the first joint of `q` outside its limits.
+    pub fn first_limit_violation(&self, q: &[f64; 6]) -> Option<usize> {
+        (0..6).find(|&i| q[i] < self.joints[i].min - 1e-9 || q[i] > self.joints[i].max + 1e-9)
+    }
+
+    /// Eq. 11 distance `Σ ω_i |a_i - b_i|` (radians).
+    pub fn weighted_distance(&self, a: &[f64; 6], b: &[f64; 6]) -> f64 {
+        (0..6).map(|i| self.weights[i] * (a[i] - b[i]).abs()).sum()
+    }
+}
