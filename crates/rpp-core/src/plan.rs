@@ -437,7 +437,8 @@ pub fn path_metrics(
     let mut range = [0.0; 6];
     let mut travel = [0.0; 6];
     for j in 0..6 {
-        let (lo, hi) = samples.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| (lo.min(q[j]), hi.max(q[j])));
+        let (lo, hi) =
+            samples.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| (lo.min(q[j]), hi.max(q[j])));
         range[j] = if samples.is_empty() { 0.0 } else { (hi - lo).to_degrees() };
         travel[j] = samples.windows(2).map(|w| (w[1][j] - w[0][j]).abs()).sum::<f64>().to_degrees();
     }

@@ -78,7 +78,14 @@ impl Robot {
             return Err(RppError::InvalidInput(format!("weights must be finite and >= 0, got {weights:?}")));
         }
         let family = detect_family(&joints)?;
-        Ok(Robot { name: name.into(), joints, link_radii: [link_radius; 6], weights, tool: Isometry3::identity(), family })
+        Ok(Robot {
+            name: name.into(),
+            joints,
+            link_radii: [link_radius; 6],
+            weights,
+            tool: Isometry3::identity(),
+            family,
+        })
     }
 
     /// A built-in arm by name (see [`PRESETS`]).

@@ -289,8 +289,11 @@ impl Scene {
 
     /// Parses a JSON document of the same schema (how Python's `Scene.from_dict` arrives).
     pub fn from_json_str(text: &str, source_name: &str) -> Result<Scene> {
-        let value: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| RppError::Scene { source_name: source_name.into(), key: None, message: e.to_string() })?;
+        let value: serde_json::Value = serde_json::from_str(text).map_err(|e| RppError::Scene {
+            source_name: source_name.into(),
+            key: None,
+            message: e.to_string(),
+        })?;
         let raw: RawScene = serde_path_to_error::deserialize(value).map_err(|e| path_error(source_name, e))?;
         Self::from_raw(raw, source_name, "scene")
     }
@@ -301,13 +304,21 @@ impl Scene {
             key: None,
             message: format!("not valid TOML: {}", e.to_string().trim_end()),
         })?;
-        let raw: RawScene = serde_path_to_error::deserialize(toml::Value::Table(value)).map_err(|e| path_error(source_name, e))?;
+        let raw: RawScene =
+            serde_path_to_error::deserialize(toml::Value::Table(value)).map_err(|e| path_error(source_name, e))?;
         Self::from_raw(raw, source_name, default_name)
     }
 
     fn from_raw(raw: RawScene, src: &str, default_name: &str) -> Result<Scene> {
         let err = |key: &str, msg: String| RppError::scene(src, key, msg);
-        let rr = raw.robot.unwrap_or(RawRobot { preset: None, name: None, joints: None, link_radius: None, link_radii: None, weights: None });
+        let rr = raw.robot.unwrap_or(RawRobot {
+            preset: None,
+            name: None,
+            joints: None,
+            link_radius: None,
+            link_radii: None,
+            weights: None,
+        });
         let mut robot = match (&rr.preset, &rr.joints) {
             (Some(_), Some(_)) => return Err(err("robot", "give either `preset` or `joints`, not both".into())),
             (Some(p), None) => Robot::preset(p).map_err(|e| err("robot.preset", e.to_string()))?,
@@ -317,13 +328,21 @@ impl Scene {
                 }
                 let mut j = [DhJoint::from_deg(0.0, 0.0, 0.0, 0.0, 0.0, 0.0); 6];
                 for (i, r) in rows.iter().enumerate() {
-                    for (k, v) in [("alpha_deg", r.alpha_deg), ("a", r.a), ("d", r.d), ("offset_deg", r.offset_deg), ("min_deg", r.min_deg), ("max_deg", r.max_deg)] {
+                    for (k, v) in [
+                        ("alpha_deg", r.alpha_deg),
+                        ("a", r.a),
+                        ("d", r.d),
+                        ("offset_deg", r.offset_deg),
+                        ("min_deg", r.min_deg),
+                        ("max_deg", r.max_deg),
+                    ] {
                         finite(src, &format!("robot.joints[{i}].{k}"), v)?;
                     }
                     j[i] = DhJoint::from_deg(r.alpha_deg, r.a, r.d, r.offset_deg, r.min_deg, r.max_deg);
                 }
                 let name = rr.name.clone().unwrap_or_else(|| "custom".into());
-                Robot::new(name, j, 0.5, crate::presets::PAPER_WEIGHTS).map_err(|e| err("robot.joints", e.to_string()))?
+                Robot::new(name, j, 0.5, crate::presets::PAPER_WEIGHTS)
+                    .map_err(|e| err("robot.joints", e.to_string()))?
             }
             (None, None) => crate::presets::paper_6dof(),
         };
@@ -375,7 +394,10 @@ impl Scene {
                 RawObstacle::Box { center, half_extents } => {
                     finite_all(src, &format!("obstacles[{i}].center"), center)?;
                     finite_all(src, &format!("obstacles[{i}].half_extents"), half_extents)?;
-                    obstacles.push(Obstacle::Box { center: Point3::from(*center), half_extents: Vector3::from(*half_extents) });
+                    obstacles.push(Obstacle::Box {
+                        center: Point3::from(*center),
+                        half_extents: Vector3::from(*half_extents),
+                    });
                 }
             }
         }
@@ -482,12 +504,18 @@ impl Scene {
         }
         for a in 0..3 {
             if w.min[a] > w.max[a] {
-                return err("workspace.min", format!("min {:?} exceeds max {:?} on axis {}", w.min, w.max, "xyz".as_bytes()[a] as char));
+                return err(
+                    "workspace.min",
+                    format!("min {:?} exceeds max {:?} on axis {}", w.min, w.max, "xyz".as_bytes()[a] as char),
+                );
             }
         }
         let lattice = self.lattice()?;
         if lattice.len() > 2_000_000 {
-            return err("workspace.step", format!("the lattice would have {} states; at most 2,000,000 are supported", lattice.len()));
+            return err(
+                "workspace.step",
+                format!("the lattice would have {} states; at most 2,000,000 are supported", lattice.len()),
+            );
         }
         for (i, o) in self.obstacles.iter().enumerate() {
             match o {
@@ -495,7 +523,10 @@ impl Scene {
                     return err(&format!("obstacles[{i}].radius"), format!("must be > 0, got {radius}"))
                 }
                 Obstacle::Box { half_extents, .. } if half_extents.iter().any(|h| !(*h > 0.0)) => {
-                    return err(&format!("obstacles[{i}].half_extents"), format!("must all be > 0, got {:?}", half_extents.as_slice()))
+                    return err(
+                        &format!("obstacles[{i}].half_extents"),
+                        format!("must all be > 0, got {:?}", half_extents.as_slice()),
+                    )
                 }
                 _ => {}
             }
@@ -508,7 +539,10 @@ impl Scene {
                 }
             }
             if lattice.index_of(p).is_none() {
-                return err(key, format!("{p:?} is not a lattice point (workspace.min + step * (i, j, k), step {})", w.step));
+                return err(
+                    key,
+                    format!("{p:?} is not a lattice point (workspace.min + step * (i, j, k), step {})", w.step),
+                );
             }
             if let Some(j) = world.point_obstacle(&Point3::from(p)) {
                 return err(key, format!("{p:?} lies inside obstacle {j} ({})", describe(&self.obstacles[j])));
@@ -528,13 +562,16 @@ impl Scene {
 
     /// The obstacles as a collision world.
     pub fn world(&self) -> Result<CollisionWorld> {
-        CollisionWorld::new(self.obstacles.clone()).map_err(|e| RppError::scene(&self.source, "obstacles", e.to_string()))
+        CollisionWorld::new(self.obstacles.clone())
+            .map_err(|e| RppError::scene(&self.source, "obstacles", e.to_string()))
     }
 }
 
 fn describe(o: &Obstacle) -> String {
     match o {
-        Obstacle::Sphere { center, radius } => format!("sphere at [{}, {}, {}], radius {radius}", center.x, center.y, center.z),
+        Obstacle::Sphere { center, radius } => {
+            format!("sphere at [{}, {}, {}], radius {radius}", center.x, center.y, center.z)
+        }
         Obstacle::Box { center, half_extents } => format!(
             "box at [{}, {}, {}], half extents [{}, {}, {}]",
             center.x, center.y, center.z, half_extents.x, half_extents.y, half_extents.z
