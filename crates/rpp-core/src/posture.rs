@@ -1,1 +1,204 @@
-//! Posture candidates (being written).
+//! Phase 2 posture candidates (SPEC §5.3; paper §3.3.2, eq. 10, Algorithm 1).
+//!
+//! For node t the candidate orientations are `RPY(t) = RPY(t-1) + ΔRPY` with
+//! `ΔRPY = (ix, iy, iz) · 180°/n`, each `i ∈ {-(n-1), …, n}` (eq. 10): `8n³` increments.
+
+use crate::pose::{rpy_to_rotation, wrap_angle};
+use nalgebra::UnitQuaternion;
+use std::f64::consts::PI;
+
+/// One posture increment `(ix, iy, iz)` in units of `180°/n`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Increment(pub [i32; 3]);
+
+impl Increment {
+    /// `M = |ix| + |iy| + |iz|`, the group of Algorithm 1.
+    pub fn m(&self) -> i32 {
+        self.0.iter().map(|i| i.abs()).sum()
+    }
+    /// Number of rotated axes.
+    pub fn axes(&self) -> usize {
+        self.0.iter().filter(|i| **i != 0).count()
+    }
+    /// `ΔRPY` in radians for `n` divisions of 180°.
+    pub fn delta(&self, n: usize) -> [f64; 3] {
+        let s = PI / n as f64;
+        [self.0[0] as f64 * s, self.0[1] as f64 * s, self.0[2] as f64 * s]
+    }
+}
+
+/// How the increments are ordered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CandidateOrder {
+    /// RPP (SPEC §5.3): by M; one rotated axis before two before three; then axes and signs
+    /// `+X, -X, +Y, -Y, +Z, -Z`; pairs `XY, XZ, YZ` with signs `++, +-, -+, --`; triples with signs
+    /// `+++ … ---`; remaining ties (same axes and signs, other magnitudes, such as `(1,0,-2)` and
+    /// `(2,0,-1)`) by the magnitudes `(|ix|, |iy|, |iz|)` in ascending lexicographic order.
+    Symmetric,
+    /// FP baseline (SPEC §5.5): by M, then plain ascending lexicographic order of `(ix, iy, iz)`.
+    Lexicographic,
+}
+
+/// All `8n³` increments for `n` divisions, in the given order.
+pub fn increments(n: usize, order: CandidateOrder) -> Vec<Increment> {
+    let n = n as i32;
+    let range: Vec<i32> = (-(n - 1)..=n).collect();
+    let mut out = Vec::with_capacity(range.len().pow(3));
+    for &ix in &range {
+        for &iy in &range {
+            for &iz in &range {
+                out.push(Increment([ix, iy, iz]));
+            }
+        }
+    }
+    match order {
+        CandidateOrder::Symmetric => out.sort_by_key(symmetric_key),
+        CandidateOrder::Lexicographic => out.sort_by_key(|c| (c.m(), c.0)),
+    }
+    out
+}
+
+fn symmetric_key(c: &Increment) -> (i32, usize, usize, usize, [i32; 3]) {
+    let nz: Vec<usize> = (0..3).filter(|&k| c.0[k] != 0).collect();
+    // Axis pattern rank within its size: X, Y, Z / XY, XZ, YZ / XYZ.
+    let pattern = match nz.as_slice() {
+        [] => 0,
+        [a] => *a,
+        [0, 1] => 0,
+        [0, 2] => 1,
+        [1, 2] => 2,
+        _ => 0,
+    };
+    // Signs in axis order, + before -, read as a binary number (+ = 0).
+    let signs = nz.iter().fold(0usize, |acc, &k| acc * 2 + usize::from(c.0[k] < 0));
+    let mags = [c.0[0].abs(), c.0[1].abs(), c.0[2].abs()];
+    (c.m(), nz.len(), pattern, signs, mags)
+}
+
+/// A candidate orientation for one node: its increment and the accumulated RPY triple.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    /// The increment.
+    pub increment: Increment,
+    /// `RPY(t-1) + ΔRPY`, each angle wrapped to (-π, π], radians.
+    pub rpy: [f64; 3],
+    /// Its rotation.
+    pub rotation: UnitQuaternion<f64>,
+}
+
+/// The candidates of a node whose predecessor has orientation `prev_rpy`, in order, skipping any
+/// whose rotation equals an earlier candidate's (component-wise RPY sums alias: at ry = ±90° several
+/// triples are one rotation).
+pub fn candidates(prev_rpy: [f64; 3], increments: &[Increment], n: usize) -> Vec<Candidate> {
+    let mut out: Vec<Candidate> = Vec::with_capacity(increments.len());
+    for inc in increments {
+        let d = inc.delta(n);
+        let rpy = [wrap_angle(prev_rpy[0] + d[0]), wrap_angle(prev_rpy[1] + d[1]), wrap_angle(prev_rpy[2] + d[2])];
+        let rotation = UnitQuaternion::from_rotation_matrix(&rpy_to_rotation(rpy));
+        if out.iter().any(|c| c.rotation.angle_to(&rotation) < 1e-9) {
+            continue;
+        }
+        out.push(Candidate { increment: *inc, rpy, rotation });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(v: &[Increment]) -> Vec<[i32; 3]> {
+        v.iter().map(|c| c.0).collect()
+    }
+
+    #[test]
+    fn count_is_8n3() {
+        for n in 1..=5 {
+            assert_eq!(increments(n, CandidateOrder::Symmetric).len(), 8 * n * n * n);
+        }
+    }
+
+    #[test]
+    fn order_matches_algorithm_1_groups_0_to_2() {
+        // Algorithm 1's D_0, D_1 and D_2 lists, in the paper's order.
+        let v = increments(4, CandidateOrder::Symmetric);
+        let want: Vec<[i32; 3]> = vec![
+            [0, 0, 0],
+            [1, 0, 0],
+            [-1, 0, 0],
+            [0, 1, 0],
+            [0, -1, 0],
+            [0, 0, 1],
+            [0, 0, -1],
+            [2, 0, 0],
+            [-2, 0, 0],
+            [0, 2, 0],
+            [0, -2, 0],
+            [0, 0, 2],
+            [0, 0, -2],
+            [1, 1, 0],
+            [1, -1, 0],
+            [-1, 1, 0],
+            [-1, -1, 0],
+            [1, 0, 1],
+            [1, 0, -1],
+            [-1, 0, 1],
+            [-1, 0, -1],
+            [0, 1, 1],
+            [0, 1, -1],
+            [0, -1, 1],
+            [0, -1, -1],
+        ];
+        assert_eq!(names(&v[..want.len()]), want);
+    }
+
+    #[test]
+    fn group_3_singles_then_pairs_then_triple_with_magnitude_ties() {
+        let v = increments(4, CandidateOrder::Symmetric);
+        let g3: Vec<[i32; 3]> = v.iter().filter(|c| c.m() == 3).map(|c| c.0).collect();
+        assert_eq!(&g3[..6], &[[3, 0, 0], [-3, 0, 0], [0, 3, 0], [0, -3, 0], [0, 0, 3], [0, 0, -3]]);
+        // XY ++ with magnitudes (1,2) before (2,1).
+        assert_eq!(&g3[6..8], &[[1, 2, 0], [2, 1, 0]]);
+        let p1 = g3.iter().position(|c| *c == [1, 0, -2]).unwrap();
+        let p2 = g3.iter().position(|c| *c == [2, 0, -1]).unwrap();
+        assert!(p1 + 1 == p2);
+        // The paper's §3.3.2 example: [3,0,0] and [0,3,0] come before [1,0,-2] and [2,0,-1].
+        assert!(g3.iter().position(|c| *c == [0, 3, 0]).unwrap() < p1);
+        // Triples come last within M = 3, starting with +++.
+        assert_eq!(g3[g3.len() - 8], [1, 1, 1]);
+        assert_eq!(g3[g3.len() - 1], [-1, -1, -1]);
+    }
+
+    #[test]
+    fn only_plus_n_is_allowed() {
+        let v = increments(4, CandidateOrder::Symmetric);
+        assert!(v.iter().any(|c| c.0 == [4, 0, 0]));
+        assert!(!v.iter().any(|c| c.0[0] == -4));
+    }
+
+    #[test]
+    fn lexicographic_order_for_fp() {
+        let v = increments(4, CandidateOrder::Lexicographic);
+        assert_eq!(
+            names(&v[..7]),
+            vec![[0, 0, 0], [-1, 0, 0], [0, -1, 0], [0, 0, -1], [0, 0, 1], [0, 1, 0], [1, 0, 0]]
+        );
+    }
+
+    #[test]
+    fn aliases_are_skipped_at_gimbal_lock() {
+        let inc = increments(4, CandidateOrder::Symmetric);
+        let c = candidates([0.0, PI / 2.0, 0.0], &inc, 4);
+        assert!(c.len() < inc.len(), "at ry = 90° some candidates alias");
+        for (i, a) in c.iter().enumerate() {
+            for b in &c[..i] {
+                assert!(a.rotation.angle_to(&b.rotation) > 1e-9);
+            }
+        }
+        // Away from gimbal lock, only exact 2π aliases could collide; with i in -(n-1)..=n there are none
+        // except the rotations that RPY itself double-covers: (rx+π, π-ry, rz+π).
+        let c0 = candidates([0.1, 0.2, 0.3], &inc, 4);
+        assert_eq!(c0[0].increment.0, [0, 0, 0]);
+        assert!(c0.len() <= inc.len());
+    }
+}
