@@ -3,7 +3,7 @@
 pub mod astar;
 pub mod dyna_q;
 
-use crate::lattice::Lattice;
+use crate::lattice::{composition_length, Lattice};
 use std::fmt;
 
 /// One Phase-1 problem: a lattice, its blocked states, where the agent starts and its goal.
@@ -18,6 +18,31 @@ pub struct Phase1Problem<'a> {
     pub start: usize,
     /// The goal state.
     pub goal: usize,
+}
+
+impl Phase1Problem<'_> {
+    /// Checks the problem's shape, then that start and goal are free.
+    pub fn validate(&self) -> Result<(), Phase1Error> {
+        let n = self.lattice.len();
+        if self.blocked.len() != n {
+            return Err(Phase1Error::InvalidProblem(format!(
+                "the blocked mask has {} entries for {n} lattice states",
+                self.blocked.len()
+            )));
+        }
+        for (what, s) in [("start", self.start), ("goal", self.goal)] {
+            if s >= n {
+                return Err(Phase1Error::InvalidProblem(format!("{what} state {s} is not below {n}")));
+            }
+        }
+        if self.blocked[self.start] {
+            return Err(Phase1Error::StartBlocked);
+        }
+        if self.blocked[self.goal] {
+            return Err(Phase1Error::GoalBlocked);
+        }
+        Ok(())
+    }
 }
 
 /// A lattice path from the agent's start to its goal, both included.
@@ -38,6 +63,9 @@ pub enum Phase1Error {
     GoalBlocked,
     /// No lattice path joins start and goal.
     Unreachable,
+    /// The problem is malformed: the mask does not have one entry per state, or the start or the
+    /// goal is not a state of the lattice.
+    InvalidProblem(String),
     /// After training, the greedy roll-out revisits a state or stops short of the goal.
     NotConverged {
         /// Episodes run.
@@ -47,12 +75,31 @@ pub enum Phase1Error {
     },
 }
 
+impl LatticePath {
+    /// The path through `states`, its length computed from its composition of moves (see
+    /// [`crate::lattice::composition_length`]). Consecutive states must be lattice neighbours.
+    pub(crate) fn from_states(lattice: &Lattice, states: Vec<usize>) -> Self {
+        let mut counts = [0u32; 3];
+        for w in states.windows(2) {
+            let (a, b) = (lattice.coords(w[0]), lattice.coords(w[1]));
+            let axes = (0..3).filter(|&i| a[i] != b[i]).count();
+            if axes > 0 {
+                counts[axes - 1] += 1;
+            }
+        }
+        LatticePath { states, length_m: composition_length(counts) * lattice.step() }
+    }
+}
+
+impl std::error::Error for Phase1Error {}
+
 impl fmt::Display for Phase1Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Phase1Error::StartBlocked => write!(f, "the Phase-1 start state is blocked"),
             Phase1Error::GoalBlocked => write!(f, "the Phase-1 goal state is blocked"),
             Phase1Error::Unreachable => write!(f, "no lattice path joins start and goal (walled off)"),
+            Phase1Error::InvalidProblem(msg) => write!(f, "invalid Phase-1 problem: {msg}"),
             Phase1Error::NotConverged { episodes, detail } => {
                 write!(f, "the greedy roll-out after {episodes} episodes does not reach the goal: {detail}")
             }
