@@ -1,2 +1,142 @@
-//! `rpp`: the command line front end.
-fn main() {}
+//! `rpp`: the command line front end. Thin by design: it parses arguments, calls `rpp-core` and
+//! formats what comes back; every decision (kinematics, collision, planning, metrics) is the core's.
+
+mod args;
+mod commands;
+mod plot;
+
+use clap::Parser;
+use rpp_core::RppError;
+use std::error::Error;
+use std::fmt;
+use std::io::Write;
+use std::process::ExitCode;
+
+/// Exit status when there is no result: planning failed, or a pose has no IK solution.
+pub const EXIT_NO_RESULT: u8 = 1;
+/// Exit status of bad input: arguments, scene files, unknown presets, unwritable outputs.
+pub const EXIT_BAD_INPUT: u8 = 2;
+
+/// What a command can fail with. Each variant knows its exit status.
+#[derive(Debug)]
+pub enum CliError {
+    /// An error of the core. `RppError::Planning` means planning ran and failed (exit 1); every
+    /// other variant means the input was bad (exit 2).
+    Core(RppError),
+    /// An output file could not be written or drawn.
+    Output {
+        /// The file as given.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// Stdout was closed by the reader (`rpp plan ... --json | head`): not an error.
+    BrokenPipe,
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CliError::Core(e) => write!(f, "{e}"),
+            CliError::Output { path, message } => write!(f, "{path}: {message}"),
+            CliError::BrokenPipe => write!(f, "broken pipe"),
+        }
+    }
+}
+
+impl Error for CliError {
+    fn source(&self) -> Option<&(dyn Error + 'static)> {
+        match self {
+            CliError::Core(e) => e.source(),
+            _ => None,
+        }
+    }
+}
+
+impl From<RppError> for CliError {
+    fn from(e: RppError) -> Self {
+        CliError::Core(e)
+    }
+}
+
+impl CliError {
+    /// An output error from anything printable.
+    pub fn output(path: &std::path::Path, message: impl fmt::Display) -> Self {
+        CliError::Output { path: path.display().to_string(), message: message.to_string() }
+    }
+
+    fn exit_code(&self) -> ExitCode {
+        match self {
+            CliError::Core(RppError::Planning(_)) => ExitCode::from(EXIT_NO_RESULT),
+            CliError::BrokenPipe => ExitCode::SUCCESS,
+            _ => ExitCode::from(EXIT_BAD_INPUT),
+        }
+    }
+}
+
+/// Result of the commands.
+pub type CliResult<T> = Result<T, CliError>;
+
+/// Writes `text` to stdout; a closed pipe becomes [`CliError::BrokenPipe`] instead of a panic.
+pub fn out(text: &str) -> CliResult<()> {
+    let mut stdout = std::io::stdout().lock();
+    stdout.write_all(text.as_bytes()).and_then(|_| stdout.flush()).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            CliError::BrokenPipe
+        } else {
+            CliError::Output { path: "<stdout>".into(), message: e.to_string() }
+        }
+    })
+}
+
+/// Writes `text` to stderr, ignoring failures (there is nowhere left to report them).
+pub fn err_out(text: &str) {
+    let _ = std::io::stderr().lock().write_all(text.as_bytes());
+}
+
+fn run(cli: args::Cli) -> CliResult<ExitCode> {
+    match cli.command {
+        args::Command::Fk(a) => commands::fk::run(a),
+        args::Command::Ik(a) => commands::ik::run(a),
+        args::Command::Collide(a) => commands::collide::run(a),
+        args::Command::Plan(a) => commands::plan::run(a),
+        args::Command::Check(a) => commands::check::run(a),
+    }
+}
+
+/// The message of an error followed by each cause that it does not already quote.
+fn describe(e: &CliError) -> String {
+    let mut msg = format!("error: {e}");
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let text = c.to_string();
+        if !msg.contains(&text) {
+            msg.push_str(&format!("\n  caused by: {text}"));
+        }
+        cause = c.source();
+    }
+    msg
+}
+
+fn main() -> ExitCode {
+    let cli = match args::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // Help and version go to stdout with status 0; usage errors to stderr with status 2.
+            let _ = e.print();
+            return if e.use_stderr() { ExitCode::from(EXIT_BAD_INPUT) } else { ExitCode::SUCCESS };
+        }
+    };
+    match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            match &e {
+                CliError::BrokenPipe => {}
+                // The failure's own paragraph (kind, message, blocked nodes) is the whole story.
+                CliError::Core(RppError::Planning(f)) => err_out(&format!("{f}\n")),
+                _ => err_out(&format!("{}\n", describe(&e))),
+            }
+            e.exit_code()
+        }
+    }
+}

@@ -1,0 +1,196 @@
+//! The command line: raw flags (clap derive; the `///` comments are the help text) and the parsers
+//! of comma-separated number lists.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use rpp_core::scene::SearchKind;
+use std::path::PathBuf;
+
+/// Reverse path planning for 6-joint arms: Dyna-Q on a lattice, then posture and joint selection
+/// from the target back to the start.
+///
+/// Units: metres, and degrees for every angle on the command line and in files.
+///
+/// Exit status: 0 success, 1 no result (planning failed, or an IK pose has no solution),
+/// 2 bad input (arguments, scene file, unknown preset).
+#[derive(Debug, Parser)]
+#[command(name = "rpp", version, about, long_about, propagate_version = true)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Forward kinematics: the end-effector pose of a joint configuration.
+    Fk(FkArgs),
+    /// Inverse kinematics: every joint configuration within the limits that reaches a pose.
+    Ik(IkArgs),
+    /// Whether the arm of a scene collides at a configuration, and the clearance of each link.
+    Collide(CollideArgs),
+    /// Plans a scene: writes the plan JSON and prints a summary (nodes and metrics).
+    Plan(PlanArgs),
+    /// Validates a scene and reports the lattice and the reachability of start and target, without planning.
+    Check(CheckArgs),
+}
+
+/// `rpp fk`.
+#[derive(Debug, Args)]
+pub struct FkArgs {
+    /// Built-in robot (paper-6dof, ...).
+    #[arg(long, value_name = "PRESET", default_value = "paper-6dof")]
+    pub robot: String,
+    /// Six joint angles in degrees, comma-separated (e.g. 0,-90,45,0,30,0).
+    #[arg(long, value_name = "A,B,C,D,E,F", allow_hyphen_values = true, value_parser = parse_joints)]
+    pub joints_deg: [f64; 6],
+    /// Print {"position": [x, y, z], "rpy_deg": [rx, ry, rz]} instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `rpp ik`.
+#[derive(Debug, Args)]
+pub struct IkArgs {
+    /// Built-in robot (paper-6dof, ...).
+    #[arg(long, value_name = "PRESET", default_value = "paper-6dof")]
+    pub robot: String,
+    /// End-effector pose x,y,z,rx,ry,rz: position in metres, roll/pitch/yaw in degrees about the
+    /// world X, Y, Z axes (R = Rz·Ry·Rx).
+    #[arg(long, value_name = "X,Y,Z,RX,RY,RZ", allow_hyphen_values = true, value_parser = parse_pose)]
+    pub pose: [f64; 6],
+    /// Print {"solutions": [[six angles in degrees], ...]} instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `rpp collide`.
+#[derive(Debug, Args)]
+pub struct CollideArgs {
+    /// Scene file (TOML): its robot, obstacles, collision model and safety factor are used.
+    #[arg(value_name = "SCENE.toml")]
+    pub scene: PathBuf,
+    /// Six joint angles in degrees, comma-separated.
+    #[arg(long, value_name = "A,B,C,D,E,F", allow_hyphen_values = true, value_parser = parse_joints)]
+    pub joints_deg: [f64; 6],
+    /// Print {"collides", "min_clearance_m", "links": [...]} instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The Phase-1 search, as chosen on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SearchArg {
+    /// Dyna-Q: Q-learning with simulated updates from a learned model (the paper's method).
+    DynaQ,
+    /// Plain Q-learning (no simulated updates).
+    QLearning,
+    /// Exact A* shortest path on the lattice (fast; the reference optimum).
+    Astar,
+}
+
+impl From<SearchArg> for SearchKind {
+    fn from(s: SearchArg) -> Self {
+        match s {
+            SearchArg::DynaQ => SearchKind::DynaQ,
+            SearchArg::QLearning => SearchKind::QLearning,
+            SearchArg::Astar => SearchKind::Astar,
+        }
+    }
+}
+
+/// `rpp plan`.
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// Scene file (TOML).
+    #[arg(value_name = "SCENE.toml")]
+    pub scene: PathBuf,
+    /// Write the plan JSON here (also when planning fails: then it holds status "failed" and the error).
+    #[arg(short, long, value_name = "plan.json")]
+    pub output: Option<PathBuf>,
+    /// Print the plan JSON on stdout (the summary then goes to stderr).
+    #[arg(long)]
+    pub json: bool,
+    /// Write the trajectory as CSV: one row per sample with its segment, the joints in degrees and
+    /// the end-effector position in metres.
+    #[arg(long, value_name = "trajectory.csv")]
+    pub csv: Option<PathBuf>,
+    /// Write figures into this directory (created if missing): learning.svg (Phase-1 steps per
+    /// episode), path3d.svg (end-effector path among the obstacles), joints.svg (joint angles along
+    /// the trajectory), arm.svg (the arm at every node).
+    #[arg(long, value_name = "DIR")]
+    pub svg: Option<PathBuf>,
+    /// Override the scene's RNG seed.
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Override the scene's Phase-1 search.
+    #[arg(long, value_enum, value_name = "SEARCH")]
+    pub search: Option<SearchArg>,
+    /// Worker threads for Phase 2 (default: one per core). The plan does not depend on it.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
+    /// Print neither the summary nor the progress bar (errors are still printed).
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// `rpp check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// Scene file (TOML).
+    #[arg(value_name = "SCENE.toml")]
+    pub scene: PathBuf,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Parses exactly `N` comma-separated finite numbers; the message names what is wrong.
+pub fn parse_numbers<const N: usize>(s: &str, what: &str) -> Result<[f64; N], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(format!("expected {N} comma-separated {what}, got {}", parts.len()));
+    }
+    let mut out = [0.0; N];
+    for (i, p) in parts.iter().enumerate() {
+        let v: f64 = p.parse().map_err(|_| format!("value {} (`{p}`) is not a number", i + 1))?;
+        if !v.is_finite() {
+            return Err(format!("value {} (`{p}`) must be a finite number", i + 1));
+        }
+        out[i] = v;
+    }
+    Ok(out)
+}
+
+fn parse_joints(s: &str) -> Result<[f64; 6], String> {
+    parse_numbers::<6>(s, "joint angles in degrees")
+}
+
+fn parse_pose(s: &str) -> Result<[f64; 6], String> {
+    parse_numbers::<6>(s, "numbers (x, y, z in metres, rx, ry, rz in degrees)")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_negative_and_spaced_values() {
+        assert_eq!(parse_numbers::<3>("-1, 2.5,-3e-1", "x").unwrap(), [-1.0, 2.5, -0.3]);
+    }
+
+    #[test]
+    fn rejects_wrong_count_text_and_non_finite() {
+        assert!(parse_numbers::<3>("1,2", "x").unwrap_err().contains("expected 3"));
+        assert!(parse_numbers::<3>("1,abc,2", "x").unwrap_err().contains("`abc`"));
+        assert!(parse_numbers::<3>("1,NaN,2", "x").unwrap_err().contains("finite"));
+        assert!(parse_numbers::<3>("1,inf,2", "x").unwrap_err().contains("finite"));
+        assert!(parse_numbers::<3>("1,,2", "x").is_err());
+    }
+
+    #[test]
+    fn clap_definition_is_consistent() {
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
+    }
+}

@@ -1,0 +1,78 @@
+//! `rpp check`: validate a scene and report how hard it looks, without planning.
+
+use super::nums;
+use crate::args::CheckArgs;
+use crate::{out, CliResult};
+use rpp_core::planner::{check_scene, Reachability, SceneReport};
+use rpp_core::scene::Scene;
+use serde_json::{json, Value};
+use std::process::ExitCode;
+
+/// Runs `rpp check`. A scene that loads is valid (exit 0), whatever its reachability says;
+/// the reachability is reported for the reader to judge.
+pub fn run(a: CheckArgs) -> CliResult<ExitCode> {
+    let scene = Scene::from_toml_file(&a.scene)?;
+    let report = check_scene(&scene)?;
+    if a.json {
+        out(&format!("{}\n", serde_json::to_string_pretty(&to_json(&scene, &report)).expect("JSON serialises")))?;
+    } else {
+        out(&to_text(&scene, &report))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn reach_json(r: &Reachability) -> Value {
+    json!({
+        "position": r.position,
+        "orientations": r.orientations,
+        "feasible_orientations": r.feasible_orientations,
+        "ik_solutions": r.ik_solutions,
+        "within_limits": r.within_limits,
+        "non_singular": r.non_singular,
+        "collision_free": r.collision_free,
+    })
+}
+
+fn to_json(scene: &Scene, r: &SceneReport) -> Value {
+    json!({
+        "scene": scene.name,
+        "valid": true,
+        "lattice_dims": r.lattice_dims,
+        "lattice_states": r.lattice_states,
+        "blocked_by_obstacles": r.blocked_by_obstacles,
+        "pruned_unreachable": r.pruned_unreachable,
+        "start": reach_json(&r.start),
+        "target": reach_json(&r.target),
+    })
+}
+
+fn reach_text(name: &str, r: &Reachability) -> String {
+    format!(
+        "{name} [{}]: {} of {} orientation(s) feasible; IK solutions {}, within limits {}, non-singular {}, \
+         collision-free {}\n",
+        nums(&r.position, 2, ", "),
+        r.feasible_orientations,
+        r.orientations,
+        r.ik_solutions,
+        r.within_limits,
+        r.non_singular,
+        r.collision_free
+    )
+}
+
+fn to_text(scene: &Scene, r: &SceneReport) -> String {
+    let d = r.lattice_dims;
+    let mut t = format!("scene `{}` ({}) is valid\n", scene.name, scene.source);
+    t.push_str(&format!(
+        "lattice: {} x {} x {} = {} states, {} blocked by obstacles, {} pruned as unreachable\n",
+        d[0], d[1], d[2], r.lattice_states, r.blocked_by_obstacles, r.pruned_unreachable
+    ));
+    t.push_str(&reach_text("start ", &r.start));
+    t.push_str(&reach_text("target", &r.target));
+    for (name, x) in [("start", &r.start), ("target", &r.target)] {
+        if x.feasible_orientations == 0 {
+            t.push_str(&format!("note: the {name} has no valid configuration; planning will fail there\n"));
+        }
+    }
+    t
+}

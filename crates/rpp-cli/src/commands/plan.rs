@@ -1,0 +1,190 @@
+//! `rpp plan`: plan a scene, write the plan JSON, the trajectory CSV and the figures, print a summary.
+
+use super::{num, nums, q_rad};
+use crate::args::PlanArgs;
+use crate::{err_out, out, CliError, CliResult};
+use indicatif::{ProgressBar, ProgressStyle};
+use rpp_core::plan::Plan;
+use rpp_core::planner::{plan_with, PlanOptions, PlanProgress};
+use rpp_core::scene::Scene;
+use rpp_core::RppError;
+use std::io::IsTerminal;
+use std::path::Path;
+use std::process::ExitCode;
+
+/// Runs `rpp plan`. Planning failure: the failed-plan JSON is still written to `-o`, and the error
+/// goes back to `main` (exit 1).
+pub fn run(a: PlanArgs) -> CliResult<ExitCode> {
+    let mut scene = Scene::from_toml_file(&a.scene)?;
+    if let Some(seed) = a.seed {
+        scene.seed = seed;
+    }
+    if let Some(search) = a.search {
+        scene.planner.search = search.into();
+    }
+    let show_progress = !a.quiet && std::io::stderr().is_terminal();
+    let result = run_planner(&scene, a.threads.map(|t| t as usize), show_progress);
+    match result {
+        Ok(plan) => {
+            let json = plan.to_json();
+            if let Some(path) = &a.output {
+                write_file(path, &json)?;
+            }
+            if let Some(path) = &a.csv {
+                write_file(path, &trajectory_csv(&scene, &plan))?;
+            }
+            if let Some(dir) = &a.svg {
+                crate::plot::write_all(dir, &scene, &plan)?;
+            }
+            if a.json {
+                out(&format!("{json}\n"))?;
+            }
+            if !a.quiet {
+                let text = summary(&scene, &plan);
+                if a.json {
+                    err_out(&text);
+                } else {
+                    out(&text)?;
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(RppError::Planning(failure)) => {
+            let json = failure.to_json();
+            if let Some(path) = &a.output {
+                write_file(path, &json)?;
+            }
+            if a.json {
+                out(&format!("{json}\n"))?;
+            }
+            Err(CliError::Core(RppError::Planning(failure)))
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// Calls the planner, with a progress bar on stderr while Phase 1 trains when `show_progress`.
+fn run_planner(scene: &Scene, threads: Option<usize>, show_progress: bool) -> Result<Plan, RppError> {
+    if !show_progress {
+        return plan_with(scene, PlanOptions { threads, progress: None });
+    }
+    // The bar appears with the first report, so A* (which reports nothing) shows none.
+    let mut bar: Option<ProgressBar> = None;
+    let mut last_run = usize::MAX;
+    let result = {
+        let mut report = |p: PlanProgress| {
+            let b = bar.get_or_insert_with(|| {
+                let b = ProgressBar::new(p.episodes as u64);
+                b.set_style(
+                    ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} episodes {msg} ({elapsed})")
+                        .expect("template is valid")
+                        .progress_chars("=> "),
+                );
+                b
+            });
+            if p.run != last_run {
+                last_run = p.run;
+                b.set_length(p.episodes as u64);
+                b.reset();
+                b.set_prefix(if p.run == 0 { "Phase 1".to_string() } else { format!("Phase 1, rerun {}", p.run) });
+            }
+            b.set_position(p.episode as u64);
+            b.set_message(match p.greedy_steps {
+                Some(s) => format!("· greedy path {s} moves"),
+                None => "· greedy path not yet at the goal".to_string(),
+            });
+        };
+        plan_with(scene, PlanOptions { threads, progress: Some(&mut report) })
+    };
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    result
+}
+
+fn write_file(path: &Path, text: &str) -> CliResult<()> {
+    std::fs::write(path, text).map_err(|e| CliError::output(path, e))
+}
+
+/// One row per trajectory sample: segment, joints (degrees), end-effector position by the core's FK.
+fn trajectory_csv(scene: &Scene, plan: &Plan) -> String {
+    let mut s = String::from("sample,segment,j1_deg,j2_deg,j3_deg,j4_deg,j5_deg,j6_deg,x_m,y_m,z_m\n");
+    for (i, smp) in plan.trajectory.iter().enumerate() {
+        let p = scene.robot.fk(&q_rad(&smp.joints_deg)).translation.vector;
+        s.push_str(&format!(
+            "{i},{},{},{}\n",
+            smp.segment,
+            smp.joints_deg.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(","),
+            nums(&[p.x, p.y, p.z], 9, ",")
+        ));
+    }
+    s
+}
+
+fn opt_num(x: Option<f64>, prec: usize, unit: &str) -> String {
+    x.map(|v| format!("{}{unit}", num(v, prec))).unwrap_or_else(|| "-".into())
+}
+
+/// The paper's Table 2 (node, position, RPY, joints) and the metrics.
+fn summary(scene: &Scene, plan: &Plan) -> String {
+    let m = &plan.metrics;
+    let mut t = format!(
+        "scene `{}`: {} mode, {} search, seed {}\n\n",
+        plan.header.scene,
+        match plan.header.mode {
+            rpp_core::scene::Mode::Rpp => "reverse (RPP)",
+            rpp_core::scene::Mode::Fp => "forward (FP)",
+        },
+        plan.header.planner.search.as_str(),
+        scene.seed
+    );
+    t.push_str(&format!("{:>4}  {:<22}  {:<22}  {}\n", "node", "position (m)", "RPY (deg)", "joints (deg)"));
+    for (i, n) in plan.nodes.iter().enumerate() {
+        t.push_str(&format!(
+            "{:>4}  {:<22}  {:<22}  {}\n",
+            i + 1,
+            format!("[{}]", nums(&n.position, 2, ", ")),
+            format!("[{}]", nums(&n.rpy_deg, 1, ", ")),
+            format!("[{}]", nums(&n.joints_deg, 1, ", "))
+        ));
+    }
+    let p1 = &m.phase1;
+    t.push_str("\n");
+    let row = |k: &str, v: String| format!("{k:<26}{v}\n");
+    t.push_str(&row(
+        "path length",
+        format!(
+            "{} m  (A* optimum {}, fewest moves {})",
+            num(m.path_length_m, 3),
+            opt_num(p1.optimal_length_m, 3, " m"),
+            p1.min_steps.map(|s| s.to_string()).unwrap_or_else(|| "-".into())
+        ),
+    ));
+    t.push_str(&row("nodes", m.nodes.to_string()));
+    t.push_str(&row("alternations", m.alternations.to_string()));
+    t.push_str(&row("joint range (deg)", format!("[{}]", nums(&m.joint_range_deg, 1, ", "))));
+    t.push_str(&row("mean range joints 1-3", format!("{}°", num(m.mean_range_joints_1_3_deg, 2))));
+    t.push_str(&row(
+        "weighted joint motion",
+        format!("{}° (eq. 11 summed over nodes)", num(m.weighted_joint_motion_deg, 2)),
+    ));
+    t.push_str(&row("joint travel (deg)", format!("[{}]", nums(&m.joint_travel_deg, 1, ", "))));
+    t.push_str(&row(
+        "target pose error",
+        format!("{} m, {}°", num(m.target_pose_error.position_m, 6), num(m.target_pose_error.rotation_deg, 4)),
+    ));
+    t.push_str(&row(
+        "phase 1",
+        format!(
+            "{}: {} run(s), {} episodes in the last, converged at episode {}, {} s",
+            p1.search.as_str(),
+            p1.runs,
+            p1.episodes,
+            p1.converged_episode.map(|e| e.to_string()).unwrap_or_else(|| "-".into()),
+            num(p1.time_s, 3)
+        ),
+    ));
+    t.push_str(&row("phase 2", format!("{} s", num(m.phase2_time_s, 3))));
+    t.push_str(&row("total", format!("{} s", num(m.total_time_s, 3))));
+    t
+}
