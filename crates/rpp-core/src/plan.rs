@@ -309,8 +309,13 @@ impl FailureKind {
 pub struct BlockedNode {
     /// Lattice position, metres.
     pub position: [f64; 3],
-    /// Reason key (`no_ik`, `limits:j4`, `singular`, `collision:O2->M2`, `jump`) → count.
+    /// Reason key (`no_ik`, `limits:j4`, `singular`, `collision:O2->M2`, `jump`) → count, over the
+    /// candidates tried at the failing node (one count per rejected IK solution or motion).
     pub reasons: BTreeMap<String, usize>,
+    /// Where Phase 2 failed, when that node (the Phase-1 goal) could not be blocked and its
+    /// predecessor `position` was blocked instead.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failed_at: Option<[f64; 3]>,
 }
 
 /// A planning failure: its kind, a message, the blocked nodes and the partial plan document.
