@@ -1,0 +1,156 @@
+//! Argument and result conversion: numpy arrays in (shape and value checks), fresh float64 arrays
+//! and plain Python objects out. Degrees at this edge, radians in the core (SPEC §2).
+
+use numpy::ndarray::{Array2, Array3, ArrayViewD};
+use numpy::{AllowTypeChange, PyArrayLikeDyn};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use rpp_core::nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+
+/// Any array-like of numbers (lists, tuples, int arrays...), converted to float64.
+pub type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+
+/// Tolerance on `RᵀR = I` and `det R = 1` for a pose's rotation block.
+const ROTATION_TOL: f64 = 1e-6;
+
+/// Joint configurations from a `(6,)` or `(N, 6)` array in degrees; radians out.
+/// The flag says whether the input was a batch.
+pub fn configs_deg(arr: &ArrayIn<'_>, name: &str) -> PyResult<(Vec<[f64; 6]>, bool)> {
+    let a = arr.as_array();
+    let (rows, batched) = match a.shape() {
+        [6] => (1, false),
+        [n, 6] => (*n, true),
+        s => {
+            return Err(PyValueError::new_err(format!("{name} must have shape (6,) or (N, 6), got {s:?}")));
+        }
+    };
+    let flat: Vec<f64> = a.iter().copied().collect();
+    if let Some(i) = flat.iter().position(|v| !v.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "{name} must be finite, got {} at {}",
+            flat[i],
+            index_text(i, 6, batched)
+        )));
+    }
+    let qs = (0..rows).map(|r| std::array::from_fn(|j| flat[r * 6 + j].to_radians())).collect();
+    Ok((qs, batched))
+}
+
+/// One `(6,)` configuration in degrees; radians out.
+pub fn config_deg(arr: &ArrayIn<'_>, name: &str) -> PyResult<[f64; 6]> {
+    let (qs, batched) = configs_deg(arr, name)?;
+    if batched {
+        return Err(PyValueError::new_err(format!("{name} must have shape (6,), got a batch of {}", qs.len())));
+    }
+    Ok(qs[0])
+}
+
+/// Homogeneous transforms from a `(4, 4)` or `(N, 4, 4)` array (metres). Each must be rigid:
+/// finite, last row `[0, 0, 0, 1]`, a proper rotation within 1e-6.
+pub fn poses(arr: &ArrayIn<'_>, name: &str) -> PyResult<(Vec<Isometry3<f64>>, bool)> {
+    let a: ArrayViewD<'_, f64> = arr.as_array();
+    let (n, batched) = match a.shape() {
+        [4, 4] => (1, false),
+        [n, 4, 4] => (*n, true),
+        s => return Err(PyValueError::new_err(format!("{name} must have shape (4, 4) or (N, 4, 4), got {s:?}"))),
+    };
+    let flat: Vec<f64> = a.iter().copied().collect();
+    (0..n)
+        .map(|k| {
+            let m = &flat[k * 16..k * 16 + 16];
+            pose_from_rows(m).map_err(|why| {
+                let at = if batched { format!("{name}[{k}]") } else { name.to_string() };
+                PyValueError::new_err(format!("{at} is not a rigid transform: {why}"))
+            })
+        })
+        .collect::<PyResult<Vec<_>>>()
+        .map(|v| (v, batched))
+}
+
+fn pose_from_rows(m: &[f64]) -> Result<Isometry3<f64>, String> {
+    if m.iter().any(|v| !v.is_finite()) {
+        return Err("it has a non-finite entry".into());
+    }
+    let last = [m[12], m[13], m[14], m[15]];
+    if last != [0.0, 0.0, 0.0, 1.0] {
+        return Err(format!("the last row must be [0, 0, 0, 1], got {last:?}"));
+    }
+    let r = Matrix3::new(m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]);
+    let ortho = (r.transpose() * r - Matrix3::identity()).abs().max();
+    let det = r.determinant();
+    if ortho > ROTATION_TOL || (det - 1.0).abs() > ROTATION_TOL {
+        return Err(format!("the 3x3 block is not a rotation (|RᵀR - I| = {ortho:.2e}, det = {det:.6})"));
+    }
+    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
+    Ok(Isometry3::from_parts(Translation3::from(Vector3::new(m[3], m[7], m[11])), rot))
+}
+
+/// `(4, 4)` row-major homogeneous matrix of a pose.
+pub fn pose_rows(t: &Isometry3<f64>) -> [f64; 16] {
+    let h = t.to_homogeneous();
+    std::array::from_fn(|k| h[(k / 4, k % 4)])
+}
+
+/// `(N, 4, 4)` array of poses.
+pub fn poses_array(ts: &[Isometry3<f64>]) -> Array3<f64> {
+    let flat: Vec<f64> = ts.iter().flat_map(pose_rows).collect();
+    Array3::from_shape_vec((ts.len(), 4, 4), flat).expect("4x4 per pose")
+}
+
+/// `(4, 4)` array of one pose.
+pub fn pose_array(t: &Isometry3<f64>) -> Array2<f64> {
+    Array2::from_shape_vec((4, 4), pose_rows(t).to_vec()).expect("4x4")
+}
+
+/// `(N, 6)` array in degrees of configurations in radians.
+pub fn configs_array_deg(qs: &[[f64; 6]]) -> Array2<f64> {
+    let flat: Vec<f64> = qs.iter().flat_map(|q| q.map(f64::to_degrees)).collect();
+    Array2::from_shape_vec((qs.len(), 6), flat).expect("6 per row")
+}
+
+/// `(N, 6)` array of configurations already in degrees.
+pub fn rows6(qs: &[[f64; 6]]) -> Array2<f64> {
+    Array2::from_shape_vec((qs.len(), 6), qs.iter().flatten().copied().collect()).expect("6 per row")
+}
+
+/// A serde value as plain Python objects (dict, list, float, int, str, bool, None).
+pub fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    use serde_json::Value;
+    Ok(match v {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => b.into_pyobject(py)?.to_owned().into_any(),
+        Value::Number(n) => {
+            if let Some(i) = n.as_i64() {
+                i.into_pyobject(py)?.into_any()
+            } else if let Some(u) = n.as_u64() {
+                u.into_pyobject(py)?.into_any()
+            } else {
+                n.as_f64().unwrap_or(f64::NAN).into_pyobject(py)?.into_any()
+            }
+        }
+        Value::String(s) => s.into_pyobject(py)?.into_any(),
+        Value::Array(a) => {
+            let l = PyList::empty(py);
+            for x in a {
+                l.append(json_to_py(py, x)?)?;
+            }
+            l.into_any()
+        }
+        Value::Object(o) => {
+            let d = PyDict::new(py);
+            for (k, x) in o {
+                d.set_item(k, json_to_py(py, x)?)?;
+            }
+            d.into_any()
+        }
+    })
+}
+
+fn index_text(i: usize, width: usize, batched: bool) -> String {
+    if batched {
+        format!("[{}, {}]", i / width, i % width)
+    } else {
+        format!("[{i}]")
+    }
+}
