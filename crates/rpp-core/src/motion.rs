@@ -1,8 +1,13 @@
 //! Validity of a configuration and of the motion between two nodes (SPEC §5.4).
-//! STUB: signatures are the contract; bodies are being written.
+//!
+//! A configuration is valid when it is within the joint limits, non-singular (`|det J| > ε`, the
+//! constraint of eq. 11) and collision-free (§3.3.1). A Cartesian motion follows the straight segment
+//! with slerped orientation and tracks one IK branch from sample to sample; a joint motion is linear in
+//! joint space. Both check every sample (SPEC §4: "a motion is free when every sample of it is free").
 
 use crate::collision::CollisionChecker;
-use nalgebra::Isometry3;
+use crate::pose::wrap_angle;
+use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -90,35 +95,266 @@ impl fmt::Display for Rejection {
     }
 }
 
+/// Halvings of one interval before a joint jump is final (SPEC §5.4).
+pub const MAX_HALVINGS: u32 = 6;
+
+/// Quaternion `w` (and axis components) at or below which a rotation counts as a half turn (1e-12 of
+/// `cos(θ/2)` is 2e-12 rad of angle).
+pub const HALF_TURN_TOL: f64 = 1e-12;
+
+/// Upper bound on the intervals of one motion, so that a degenerate `step_m` (0, NaN) cannot hang.
+const MAX_INTERVALS: usize = 100_000;
+
 /// Limits, then `|det J| > ε`, then collision, at one configuration.
-pub fn check_configuration(_checker: &CollisionChecker, _q: &[f64; 6], _eps: f64) -> Result<(), Rejection> {
-    todo!("check_configuration")
+///
+/// A non-finite joint value counts as out of its limits.
+pub fn check_configuration(checker: &CollisionChecker, q: &[f64; 6], eps: f64) -> Result<(), Rejection> {
+    let robot = checker.robot();
+    let non_finite = q.iter().position(|v| !v.is_finite());
+    let outside = robot.first_limit_violation(q);
+    if let Some(j) = match (non_finite, outside) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    } {
+        return Err(Rejection::Limits { joint: j as u8 + 1 });
+    }
+    // `!(x > eps)` so that a NaN determinant is singular, not valid.
+    if !(robot.jacobian_det(q).abs() > eps) {
+        return Err(Rejection::Singular);
+    }
+    match checker.first_contact(q) {
+        Some(c) => Err(Rejection::Collision { label: c.label, obstacle: c.obstacle }),
+        None => Ok(()),
+    }
+}
+
+/// The rotation from `from` to `to` expressed in `from`'s frame, as the geodesic the motion follows:
+/// the quaternion with `w >= 0` (the shorter way round). A half turn has two geodesics of equal length;
+/// a rotation within [`HALF_TURN_TOL`] of one (`|w| <= HALF_TURN_TOL`, so rounding of `cos 90°` cannot
+/// flip the choice) runs about the axis whose first component larger than `HALF_TURN_TOL` in magnitude
+/// is positive. Returns the unit axis and the angle in [0, π]; `None` for no rotation.
+pub fn relative_rotation(from: &UnitQuaternion<f64>, to: &UnitQuaternion<f64>) -> Option<(Unit<Vector3<f64>>, f64)> {
+    let rel = from.inverse() * to;
+    let (mut w, mut v) = (rel.w, rel.imag());
+    let flip = if w.abs() <= HALF_TURN_TOL {
+        v.iter().copied().find(|c| c.abs() > HALF_TURN_TOL).unwrap_or(0.0) < 0.0
+    } else {
+        w < 0.0
+    };
+    if flip {
+        w = -w;
+        v = -v;
+    }
+    let sin_half = v.norm();
+    if sin_half == 0.0 {
+        return None;
+    }
+    Some((Unit::new_unchecked(v / sin_half), 2.0 * sin_half.atan2(w)))
 }
 
 /// Pose at fraction `s` in [0, 1] of the straight segment / slerp from `from` to `to`.
-pub fn interpolate_pose(_from: &Isometry3<f64>, _to: &Isometry3<f64>, _s: f64) -> Isometry3<f64> {
-    todo!("interpolate_pose")
+///
+/// Position: `p(s) = (1 - s) p_from + s p_to`. Orientation: `R(s) = R_from · exp(s θ u)` with the axis `u`
+/// and angle `θ` of [`relative_rotation`] (nalgebra's `slerp` is undefined at a half turn; this is not).
+pub fn interpolate_pose(from: &Isometry3<f64>, to: &Isometry3<f64>, s: f64) -> Isometry3<f64> {
+    let pf = from.translation.vector;
+    let pt = to.translation.vector;
+    let p = pf + (pt - pf) * s;
+    let rot = match relative_rotation(&from.rotation, &to.rotation) {
+        None => from.rotation,
+        Some(_) if s == 1.0 => to.rotation,
+        Some((axis, angle)) => from.rotation * UnitQuaternion::from_axis_angle(&axis, s * angle),
+    };
+    Isometry3::from_parts(Translation3::from(p), rot)
+}
+
+/// `ceil(x)` intervals, at least 1 and at most [`MAX_INTERVALS`] (NaN: 1).
+fn intervals(x: f64) -> usize {
+    if x.is_nan() || x <= 1.0 {
+        1
+    } else if x >= MAX_INTERVALS as f64 {
+        MAX_INTERVALS
+    } else {
+        x.ceil() as usize
+    }
+}
+
+/// Largest joint change between two configurations.
+fn max_step(a: &[f64; 6], b: &[f64; 6]) -> f64 {
+    (0..6).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max)
+}
+
+/// The IK solution of `pose` on the branch continuing `prev`: the one nearest `prev` joint-wise modulo
+/// 2π (least largest wrapped difference, then least summed difference, then branch order), unwrapped to
+/// `prev + wrap(q - prev)` so that a joint never crosses ±180° by wrapping.
+pub fn continue_branch(checker: &CollisionChecker, pose: &Isometry3<f64>, prev: &[f64; 6]) -> Option<[f64; 6]> {
+    let sols = checker.robot().ik_raw(pose);
+    let mut best: Option<([f64; 6], f64, f64)> = None;
+    for s in sols.iter() {
+        let d: [f64; 6] = std::array::from_fn(|i| wrap_angle(s.q[i] - prev[i]));
+        let worst = d.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        let sum: f64 = d.iter().map(|x| x.abs()).sum();
+        if best.as_ref().is_none_or(|b| worst < b.1 || (worst == b.1 && sum < b.2)) {
+            best = Some((std::array::from_fn(|i| prev[i] + d[i]), worst, sum));
+        }
+    }
+    best.map(|b| b.0)
 }
 
 /// Cartesian motion from configuration `q_from` (at pose `from`) to pose `to`: returns every
 /// sample's configuration, first `q_from`, last the configuration reached at `to` on the tracked branch.
+///
+/// Samples: `n = max(ceil(len / step_m), ceil(θ / max_joint_step), 1)` equal intervals, `len` the segment
+/// length and `θ` the rotation angle (so a pure rotation is sampled too). Each sample is solved by
+/// [`continue_branch`] from the previous one; an interval whose joints move more than `max_joint_step` is
+/// halved (up to [`MAX_HALVINGS`] times, then [`Rejection::Jump`]); every sample, `q_from` included, must
+/// pass [`check_configuration`]. The first failure along the motion is returned.
 pub fn cartesian_motion(
-    _checker: &CollisionChecker,
-    _params: &MotionParams,
-    _from: &Isometry3<f64>,
-    _q_from: &[f64; 6],
-    _to: &Isometry3<f64>,
+    checker: &CollisionChecker,
+    params: &MotionParams,
+    from: &Isometry3<f64>,
+    q_from: &[f64; 6],
+    to: &Isometry3<f64>,
 ) -> Result<Vec<[f64; 6]>, Rejection> {
-    todo!("cartesian_motion")
+    check_configuration(checker, q_from, params.singularity_eps)?;
+    let len = (to.translation.vector - from.translation.vector).norm();
+    let angle = relative_rotation(&from.rotation, &to.rotation).map_or(0.0, |(_, a)| a);
+    let n = intervals(len / params.step_m).max(intervals(angle / params.max_joint_step));
+    let mut out = Vec::with_capacity(n + 1);
+    out.push(*q_from);
+    let mut tracker = Tracker { checker, params, from, to, out };
+    for i in 1..=n {
+        let s0 = (i - 1) as f64 / n as f64;
+        let s1 = if i == n { 1.0 } else { i as f64 / n as f64 };
+        tracker.interval(s0, s1, 0)?;
+    }
+    Ok(tracker.out)
+}
+
+/// State of one Cartesian motion: samples so far (the last is the current configuration).
+struct Tracker<'a> {
+    checker: &'a CollisionChecker,
+    params: &'a MotionParams,
+    from: &'a Isometry3<f64>,
+    to: &'a Isometry3<f64>,
+    out: Vec<[f64; 6]>,
+}
+
+impl Tracker<'_> {
+    /// Extends the motion from the sample at `s0` (the last one) to `s1`, halving on jumps.
+    fn interval(&mut self, s0: f64, s1: f64, halvings: u32) -> Result<(), Rejection> {
+        let prev = *self.out.last().expect("the first sample is q_from");
+        let pose = if s1 == 1.0 { *self.to } else { interpolate_pose(self.from, self.to, s1) };
+        let q = continue_branch(self.checker, &pose, &prev).ok_or(Rejection::NoIk)?;
+        if max_step(&prev, &q) > self.params.max_joint_step {
+            if halvings >= MAX_HALVINGS {
+                return Err(Rejection::Jump);
+            }
+            let mid = 0.5 * (s0 + s1);
+            self.interval(s0, mid, halvings + 1)?;
+            return self.interval(mid, s1, halvings + 1);
+        }
+        check_configuration(self.checker, &q, self.params.singularity_eps)?;
+        self.out.push(q);
+        Ok(())
+    }
 }
 
 /// Joint-space motion from `q_from` to `q_to`, collision-checked at the Cartesian density of
 /// `params.step_m` (and no coarser than `max_joint_step`); returns the samples, both ends included.
+///
+/// `n = max(ceil(|p_to - p_from| / step_m), ceil(max |Δq| / max_joint_step), 1)` intervals, `p` the
+/// end-effector positions by forward kinematics; sample `i` is `q_from + (i / n) (q_to - q_from)` (no
+/// wrapping: the joints travel the way the two values say). Every sample must pass
+/// [`check_configuration`].
 pub fn joint_motion(
-    _checker: &CollisionChecker,
-    _params: &MotionParams,
-    _q_from: &[f64; 6],
-    _q_to: &[f64; 6],
+    checker: &CollisionChecker,
+    params: &MotionParams,
+    q_from: &[f64; 6],
+    q_to: &[f64; 6],
 ) -> Result<Vec<[f64; 6]>, Rejection> {
-    todo!("joint_motion")
+    let robot = checker.robot();
+    // Both ends first: a bad end rejects without walking the motion.
+    check_configuration(checker, q_from, params.singularity_eps)?;
+    check_configuration(checker, q_to, params.singularity_eps)?;
+    let len = (robot.fk(q_to).translation.vector - robot.fk(q_from).translation.vector).norm();
+    let n = intervals(len / params.step_m).max(intervals(max_step(q_from, q_to) / params.max_joint_step));
+    let mut out = Vec::with_capacity(n + 1);
+    out.push(*q_from);
+    for i in 1..n {
+        let s = i as f64 / n as f64;
+        let q: [f64; 6] = std::array::from_fn(|j| q_from[j] + (q_to[j] - q_from[j]) * s);
+        check_configuration(checker, &q, params.singularity_eps)?;
+        out.push(q);
+    }
+    out.push(*q_to);
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pose::pose_from_xyz_rpy;
+    use std::f64::consts::PI;
+
+    fn q(axis: Vector3<f64>, angle: f64) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_axis_angle(&Unit::new_normalize(axis), angle)
+    }
+
+    #[test]
+    fn interpolation_ends_and_middle() {
+        let a = pose_from_xyz_rpy([1.0, 2.0, 3.0], [0.1, 0.2, 0.3]);
+        let b = pose_from_xyz_rpy([-1.0, 0.0, 5.0], [0.5, -0.4, 1.3]);
+        let p0 = interpolate_pose(&a, &b, 0.0);
+        let p1 = interpolate_pose(&a, &b, 1.0);
+        assert!(
+            (p0.translation.vector - a.translation.vector).norm() < 1e-15 && p0.rotation.angle_to(&a.rotation) < 1e-12
+        );
+        assert!(
+            (p1.translation.vector - b.translation.vector).norm() < 1e-15 && p1.rotation.angle_to(&b.rotation) < 1e-12
+        );
+        let m = interpolate_pose(&a, &b, 0.5);
+        assert!((m.translation.vector - Vector3::new(0.0, 1.0, 4.0)).norm() < 1e-15);
+        // Halfway in angle, on the geodesic: equal angles to both ends, summing to the whole.
+        let total = a.rotation.angle_to(&b.rotation);
+        let (da, db) = (m.rotation.angle_to(&a.rotation), m.rotation.angle_to(&b.rotation));
+        assert!((da - total / 2.0).abs() < 1e-12 && (db - total / 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn half_turn_picks_the_positive_axis() {
+        // From identity to a half turn about z: both +z and -z are geodesics; the rule picks +z.
+        let from = Isometry3::identity();
+        let to = Isometry3::from_parts(Translation3::identity(), q(Vector3::z(), PI));
+        let m = interpolate_pose(&from, &to, 0.5);
+        assert!(m.rotation.angle_to(&q(Vector3::z(), PI / 2.0)) < 1e-12, "{m:?}");
+        // The same half turn written as -z (quaternion with w = 0, imaginary part (0, 0, -1)).
+        let to_neg = Isometry3::from_parts(
+            Translation3::identity(),
+            UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(0.0, 0.0, 0.0, -1.0)),
+        );
+        let m = interpolate_pose(&from, &to_neg, 0.5);
+        assert!(m.rotation.angle_to(&q(Vector3::z(), PI / 2.0)) < 1e-12);
+        // A half turn about (-1, 1, 0) runs about (1, -1, 0).
+        let (axis, angle) =
+            relative_rotation(&UnitQuaternion::identity(), &q(Vector3::new(-1.0, 1.0, 0.0), PI)).unwrap();
+        assert!((angle - PI).abs() < 1e-12 && axis.x > 0.0 && axis.y < 0.0);
+    }
+
+    #[test]
+    fn shorter_way_round() {
+        // 270° about x is 90° the other way.
+        let (axis, angle) = relative_rotation(&UnitQuaternion::identity(), &q(Vector3::x(), 1.5 * PI)).unwrap();
+        assert!((angle - PI / 2.0).abs() < 1e-12 && (axis.x + 1.0).abs() < 1e-12);
+        assert!(relative_rotation(&q(Vector3::y(), 0.3), &q(Vector3::y(), 0.3)).is_none());
+    }
+
+    #[test]
+    fn interval_counts() {
+        assert_eq!(intervals(0.0), 1);
+        assert_eq!(intervals(10.0), 10);
+        assert_eq!(intervals(10.000001), 11);
+        assert_eq!(intervals(f64::NAN), 1);
+        assert_eq!(intervals(f64::INFINITY), MAX_INTERVALS);
+    }
 }
