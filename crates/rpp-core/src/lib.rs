@@ -6,6 +6,7 @@ pub mod error;
 pub mod kinematics;
 pub mod lattice;
 pub mod motion;
+pub mod paper;
 pub mod plan;
 pub mod planner;
 pub mod pose;
