@@ -15,7 +15,7 @@ use crate::plan::{
     Phase1Metrics, Plan, PlanFailure, PlanHeader, PlannerInfo, PoseError, RobotInfo, Sample, StartInfo, TargetInfo,
 };
 use crate::pose::pose_from_xyz_rpy;
-use crate::posture::{candidates, increments, Candidate, CandidateOrder, Increment};
+use crate::posture::{candidates, increments, Candidate, CandidateGroups, CandidateOrder, Increment};
 use crate::scene::{Mode, Scene, SearchKind, Selection};
 use crate::search::dyna_q::{self, DynaQParams, EpisodeStats};
 use crate::search::{astar, LatticePath, Phase1Error, Phase1Problem};
@@ -327,14 +327,9 @@ impl<'s> Planner<'s> {
         for t in 1..positions.len() {
             let prev = nodes[t - 1].clone();
             let prev_pose = pose_from_xyz_rpy(positions[t - 1], prev.rpy);
-            let cands = candidates(prev.rpy, &self.increments, self.n);
             let mut reasons = Reasons::new();
             let mut chosen: Option<(Candidate, [f64; 6], Vec<[f64; 6]>, f64)> = None;
-            let mut start = 0;
-            while start < cands.len() && chosen.is_none() {
-                let m = cands[start].increment.m();
-                let end = start + cands[start..].iter().take_while(|c| c.increment.m() == m).count();
-                let group = &cands[start..end];
+            for group in CandidateGroups::new(prev.rpy, &self.increments, self.n) {
                 let results: Vec<Evaluated> = group
                     .par_iter()
                     .map(|c| self.evaluate(&prev_pose, &prev.q, &self.pose_at(positions[t], c)))
@@ -355,7 +350,9 @@ impl<'s> Planner<'s> {
                         Evaluated::Rejected(r) => merge(&mut reasons, &r),
                     }
                 }
-                start = end;
+                if chosen.is_some() {
+                    break;
+                }
             }
             match chosen {
                 Some((c, q, samples, step_cost)) => {

@@ -90,17 +90,53 @@ pub struct Candidate {
 /// whose rotation equals an earlier candidate's (component-wise RPY sums alias: at ry = ±90° several
 /// triples are one rotation).
 pub fn candidates(prev_rpy: [f64; 3], increments: &[Increment], n: usize) -> Vec<Candidate> {
-    let mut out: Vec<Candidate> = Vec::with_capacity(increments.len());
-    for inc in increments {
-        let d = inc.delta(n);
-        let rpy = [wrap_angle(prev_rpy[0] + d[0]), wrap_angle(prev_rpy[1] + d[1]), wrap_angle(prev_rpy[2] + d[2])];
-        let rotation = UnitQuaternion::from_rotation_matrix(&rpy_to_rotation(rpy));
-        if out.iter().any(|c| c.rotation.angle_to(&rotation) < 1e-9) {
-            continue;
-        }
-        out.push(Candidate { increment: *inc, rpy, rotation });
+    CandidateGroups::new(prev_rpy, increments, n).flatten().collect()
+}
+
+/// The candidates of one node, one M group at a time, generated lazily: Phase 2 usually stops at
+/// M = 0, and the alias check against earlier candidates is quadratic in their number.
+pub struct CandidateGroups<'a> {
+    prev_rpy: [f64; 3],
+    increments: &'a [Increment],
+    n: usize,
+    next: usize,
+    seen: Vec<UnitQuaternion<f64>>,
+}
+
+impl<'a> CandidateGroups<'a> {
+    /// Groups for a predecessor orientation; `increments` must be ordered by M (as [`increments`] returns).
+    pub fn new(prev_rpy: [f64; 3], increments: &'a [Increment], n: usize) -> Self {
+        CandidateGroups { prev_rpy, increments, n, next: 0, seen: Vec::new() }
     }
-    out
+}
+
+impl Iterator for CandidateGroups<'_> {
+    type Item = Vec<Candidate>;
+
+    fn next(&mut self) -> Option<Vec<Candidate>> {
+        while self.next < self.increments.len() {
+            let m = self.increments[self.next].m();
+            let mut group = Vec::new();
+            while self.next < self.increments.len() && self.increments[self.next].m() == m {
+                let inc = self.increments[self.next];
+                self.next += 1;
+                let d = inc.delta(self.n);
+                let p = self.prev_rpy;
+                let rpy = [wrap_angle(p[0] + d[0]), wrap_angle(p[1] + d[1]), wrap_angle(p[2] + d[2])];
+                let rotation = UnitQuaternion::from_rotation_matrix(&rpy_to_rotation(rpy));
+                // |<q1, q2>| = cos(θ/2): equal rotations (either quaternion sign) within ~3e-6 rad.
+                if self.seen.iter().any(|s| s.coords.dot(&rotation.coords).abs() > 1.0 - 1e-12) {
+                    continue;
+                }
+                self.seen.push(rotation);
+                group.push(Candidate { increment: inc, rpy, rotation });
+            }
+            if !group.is_empty() {
+                return Some(group);
+            }
+        }
+        None
+    }
 }
 
 #[cfg(test)]
