@@ -19,10 +19,48 @@ pub fn paper_6dof() -> Robot {
     Robot::new("paper-6dof", j, 0.5, PAPER_WEIGHTS).expect("paper arm is valid")
 }
 
+/// Universal Robots UR5e, from the published standard-DH table (d1 0.1625, a2 -0.425, a3 -0.3922,
+/// d4 0.1333, d5 0.0997, d6 0.0996; alpha = 90°, 0, 0, 90°, -90°, 0).
+///
+/// Standard DH chains `RotZ(θi) TransZ(di) TransX(ai) RotX(αi)`; regrouping each `TransX(ai) RotX(αi)`
+/// with the next joint gives modified DH with `alpha[i] = α(i-1)`, `a[i] = a(i-1)` and the same `d`, θ;
+/// the last `TransX(a6) RotX(α6)` is the identity here, so frame 6 is the UR flange frame. Limits ±360°
+/// on every joint; capsule radius 0.06 m; the paper's weights.
+pub fn ur5e() -> Robot {
+    let j = [
+        DhJoint::from_deg(0.0, 0.0, 0.1625, 0.0, -360.0, 360.0),
+        DhJoint::from_deg(90.0, 0.0, 0.0, 0.0, -360.0, 360.0),
+        DhJoint::from_deg(0.0, -0.425, 0.0, 0.0, -360.0, 360.0),
+        DhJoint::from_deg(0.0, -0.3922, 0.1333, 0.0, -360.0, 360.0),
+        DhJoint::from_deg(90.0, 0.0, 0.0997, 0.0, -360.0, 360.0),
+        DhJoint::from_deg(-90.0, 0.0, 0.0996, 0.0, -360.0, 360.0),
+    ];
+    Robot::new("ur5e", j, 0.06, PAPER_WEIGHTS).expect("ur5e is valid")
+}
+
+/// Unimation PUMA 560 in Craig's modified DH (Craig, *Introduction to Robotics*, the PUMA 560 frames:
+/// alpha = 0, -90°, 0, -90°, 90°, -90°), with the lengths of Corke & Armstrong-Hélouvry's consensus
+/// model: a2 = 0.4318, a3 = 0.0203, d3 = 0.15005, d4 = 0.4318 m. Joint limits as published with that
+/// model (Robotics Toolbox `Puma560`): ±160°, ±110°, ±135°, ±266°, ±100°, ±266°. A spherical wrist
+/// (axes 4, 5, 6 meet at O4). Capsule radius 0.06 m; the paper's weights.
+pub fn puma560() -> Robot {
+    let j = [
+        DhJoint::from_deg(0.0, 0.0, 0.0, 0.0, -160.0, 160.0),
+        DhJoint::from_deg(-90.0, 0.0, 0.0, 0.0, -110.0, 110.0),
+        DhJoint::from_deg(0.0, 0.4318, 0.15005, 0.0, -135.0, 135.0),
+        DhJoint::from_deg(-90.0, 0.0203, 0.4318, 0.0, -266.0, 266.0),
+        DhJoint::from_deg(90.0, 0.0, 0.0, 0.0, -100.0, 100.0),
+        DhJoint::from_deg(-90.0, 0.0, 0.0, 0.0, -266.0, 266.0),
+    ];
+    Robot::new("puma560", j, 0.06, PAPER_WEIGHTS).expect("puma560 is valid")
+}
+
 /// A built-in arm by name.
 pub fn preset(name: &str) -> Result<Robot> {
     match name {
         "paper-6dof" => Ok(paper_6dof()),
+        "ur5e" => Ok(ur5e()),
+        "puma560" => Ok(puma560()),
         _ => Err(RppError::UnknownPreset { name: name.to_string(), known: PRESETS.join(", ") }),
     }
 }

@@ -2,6 +2,7 @@
 //! joint weights. Immutable once built, shared by `&self` across Rayon workers.
 
 use crate::error::{Result, RppError};
+use crate::kinematics::fk::KinCache;
 use crate::kinematics::ik::{detect_family, IkFamily};
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
@@ -52,6 +53,8 @@ pub struct Robot {
     weights: [f64; 6],
     tool: Isometry3<f64>,
     family: IkFamily,
+    /// Trigonometry and closed-form constants derived from `joints` (kinematics only).
+    kin: KinCache,
 }
 
 impl Robot {
@@ -85,6 +88,7 @@ impl Robot {
             weights,
             tool: Isometry3::identity(),
             family,
+            kin: KinCache::new(&joints, family),
         })
     }
 
@@ -108,6 +112,18 @@ impl Robot {
             return Err(RppError::InvalidInput(format!("link radii must be finite and >= 0, got {radii:?}")));
         }
         self.link_radii = radii;
+        Ok(self)
+    }
+
+    /// The same arm with a fixed tool transform after frame 6 (flange -> tool point). FK, IK and the
+    /// Jacobian then refer to the tool point.
+    pub fn with_tool(mut self, tool: Isometry3<f64>) -> Result<Self> {
+        let q = tool.rotation.quaternion();
+        let vals = [tool.translation.x, tool.translation.y, tool.translation.z, q.w, q.i, q.j, q.k];
+        if vals.iter().any(|v| !v.is_finite()) {
+            return Err(RppError::InvalidInput(format!("tool transform must be finite, got {tool}")));
+        }
+        self.tool = tool;
         Ok(self)
     }
 
@@ -143,6 +159,10 @@ impl Robot {
     /// The IK family detected from the DH table.
     pub fn family(&self) -> IkFamily {
         self.family
+    }
+    /// Cached kinematic constants (see `kinematics::fk`).
+    pub(crate) fn kin(&self) -> &KinCache {
+        &self.kin
     }
 
     /// Whether every joint of `q` lies within its limits (with 1e-9 rad of slack for rounding).

@@ -1,9 +1,53 @@
-//! Analytic inverse kinematics, all solutions (up to 8), for the two Pieper families.
-//! STUB: signatures are the contract; bodies are being written.
+//! Analytic inverse kinematics, all solutions (up to 8), for the two Pieper families (paper §3.3.3,
+//! "the manipulator's kinematic inverse solutions must adhere to Pieper criteria").
+//!
+//! # The closed form
+//!
+//! Both families share the first step. Let `n = z2` (world) be the direction of joint 2's axis and
+//! `P` the *wrist point* `O6 - d6 z6` (requires `a[5] = 0`, so `P` lies on axis 5). Axes 2 and 3
+//! are parallel in both families, so every point fixed to frame 3 (spherical wrist: `P = O4`) or
+//! frame 4 (parallel axes: `P = O5`) keeps a constant component along `n`:
+//! `n · (P - O1) = K`, a constant of the DH table. `n` depends on θ1 only, so this is one equation
+//! `r sin(θ1' - ψ) = c` with two roots, the **shoulder** branches. The rest is planar:
+//!
+//! * `ParallelAxes234` (UR family, the paper arm): the angle between `z4 = ±n` and `z6` fixes θ5
+//!   (two roots: **wrist** branches), the direction of `n` seen from frame 6 fixes θ6, and then the
+//!   three parallel joints 2, 3, 4 form a planar 3R chain (two **elbow** roots for θ3, then θ2 and
+//!   θ4 = φ - θ2 - θ3 from the summed rotation φ).
+//! * `SphericalWrist` (PUMA, KUKA, ABB): the wrist centre `O4` is positioned by the planar 2R chain
+//!   of joints 2 and 3 (**elbow**), then `R36` is decomposed like a twisted Euler triple (θ5 from one
+//!   entry, **wrist** ±, then θ4 and θ6).
+//!
+//! Every angle is carried as a `(cos, sin)` pair and turned into radians once, with `atan2`.
+//!
+//! # Branch order
+//!
+//! `branch = 4 * shoulder + 2 * wrist + elbow`, solutions listed by ascending `branch`:
+//! `shoulder = 0` takes `cos(θ1' - ψ) >= 0`; `wrist = 0` takes `sin θ5' >= 0` (θ5' = θ5 + offset5);
+//! `elbow = 0` takes the `+` root of the planar cosine law. A missing branch (out of reach) is
+//! skipped; at a singular pose two branches can coincide and both are listed.
+//!
+//! # Singular flag
+//!
+//! `det J` of these arms factors into a shoulder, an elbow and a wrist term (each vanishes exactly
+//! where two branches of that kind merge). `singular` is set when one of them, made dimensionless,
+//! is below [`SINGULAR_TOL`]: `|cos(θ1' - ψ)| * r / L` (L = sum of |a| and |d| of the table),
+//! `|sin|` of the elbow root, `|sin θ5'|` (exactly: the length of the projection of `z4` on the
+//! x-y plane of frame 6). The planner's own test is `|det J| > ε` ([`Robot::jacobian_det`]).
+//!
+//! # Free angles
+//!
+//! When the closed form leaves an angle free (wrist aligned: θ4 and θ6 (spherical) or θ6 and the
+//! sum θ2+θ3+θ4 (parallel) are coupled; wrist point on the joint-1 axis: θ1 free), θ6 = 0
+//! (respectively θ1 = 0 and θ1 = π for the two shoulder branches) and the coupled angles take the
+//! rest, so the pose is still reproduced.
 
-use crate::error::Result;
+use crate::error::{Result, RppError};
+use crate::kinematics::fk::LinkConst;
+use crate::pose::wrap_angle;
 use crate::robot::{DhJoint, Robot};
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Matrix3, Vector3};
+use std::f64::consts::PI;
 
 /// The kinematic family the closed-form IK solves, detected from the DH table.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -53,27 +97,476 @@ impl std::ops::Deref for IkSolutions {
     }
 }
 
+/// Threshold of the dimensionless singularity factors behind [`IkSolution::singular`].
+pub const SINGULAR_TOL: f64 = 1e-6;
+
+/// A twist counts as `0 mod π` (parallel axes) below this `|sin alpha|`; lengths count as zero below
+/// this many metres. Tight on purpose: a table that is only nearly of a family is rejected, because
+/// the closed form would then reproduce poses only approximately.
+const STRUCT_TOL: f64 = 1e-10;
+/// A twist that must not be `0 mod π` needs `|sin alpha|` above this (else the closed form divides by
+/// nearly zero).
+const NONDEGENERATE_TOL: f64 = 1e-6;
+/// Relative slack when a cosine (or sine) computed from a pose slightly exceeds 1 by rounding.
+const CLAMP_TOL: f64 = 1e-10;
+/// A vector shorter than this (dimensionless) has no usable direction: the angle it fixes is free.
+const FREE_TOL: f64 = 1e-12;
+
+fn parallel(alpha: f64) -> bool {
+    alpha.sin().abs() < STRUCT_TOL
+}
+
 /// Detects the family from the DH table, or says why neither applies.
-pub fn detect_family(_joints: &[DhJoint; 6]) -> Result<IkFamily> {
-    Ok(IkFamily::ParallelAxes234)
+///
+/// * `ParallelAxes234`: `alpha` of joints 3 and 4 are `0 mod π` (axes 2, 3, 4 parallel), and for the
+///   closed form also `a[5] = 0` (axes 5 and 6 intersect), `alpha` of joints 2, 5, 6 not `0 mod π` and
+///   `a` of joints 3 and 4 non-zero (else axes coincide and the arm has fewer than 6 DOF).
+/// * `SphericalWrist`: `a` of joints 5 and 6 and `d5` are zero (axes 4, 5, 6 meet in one point), and
+///   for the closed form axes 2 and 3 are parallel (`alpha` of joint 3 `0 mod π`); the general Pieper
+///   case (quartic in θ3) is not implemented and is reported as such.
+pub fn detect_family(joints: &[DhJoint; 6]) -> Result<IkFamily> {
+    let j = joints;
+    let deg = |x: f64| x.to_degrees();
+    let scale: f64 = j.iter().map(|r| r.a.abs() + r.d.abs()).sum::<f64>().max(1.0);
+    let par234 = parallel(j[2].alpha) && parallel(j[3].alpha);
+    let spherical = j[4].a.abs() < STRUCT_TOL && j[5].a.abs() < STRUCT_TOL && j[4].d.abs() < STRUCT_TOL;
+    let unsupported = |msg: String| Err(RppError::UnsupportedRobot(msg));
+    let check_twist = |i: usize, why: &str| -> Result<()> {
+        if j[i].alpha.sin().abs() < NONDEGENERATE_TOL {
+            return Err(RppError::UnsupportedRobot(format!(
+                "joint {} has alpha = {:.6}° (0 mod 180°): {why}, the arm has fewer than 6 degrees of freedom",
+                i + 1,
+                deg(j[i].alpha)
+            )));
+        }
+        Ok(())
+    };
+    if par234 {
+        check_twist(1, "axes 1 and 2 are parallel besides 2, 3, 4")?;
+        check_twist(4, "axes 4 and 5 are parallel besides 2, 3, 4")?;
+        check_twist(5, "axes 5 and 6 are parallel")?;
+        if j[5].a.abs() >= STRUCT_TOL {
+            return unsupported(format!(
+                "axes 2, 3, 4 are parallel but a[5] (a of joint 6) = {} m != 0: axes 5 and 6 do not intersect, \
+                 which the closed form needs",
+                j[5].a
+            ));
+        }
+        if j[2].a.abs() < STRUCT_TOL * scale || j[3].a.abs() < STRUCT_TOL * scale {
+            return unsupported(format!(
+                "axes 2, 3, 4 are parallel but a of joint 3 ({}) or of joint 4 ({}) is zero: two axes coincide",
+                j[2].a, j[3].a
+            ));
+        }
+        return Ok(IkFamily::ParallelAxes234);
+    }
+    if spherical {
+        check_twist(4, "axes 4 and 5 coincide")?;
+        check_twist(5, "axes 5 and 6 coincide")?;
+        if !parallel(j[2].alpha) {
+            return unsupported(format!(
+                "spherical wrist found, but axes 2 and 3 are not parallel (alpha of joint 3 = {:.6}°): the general \
+                 Pieper case needs a quartic, which is not implemented",
+                deg(j[2].alpha)
+            ));
+        }
+        check_twist(1, "axes 1, 2, 3 are parallel")?;
+        let s3 = j[2].alpha.cos().signum();
+        let b = (j[3].a.powi(2) + (s3 * j[3].alpha.sin() * j[3].d).powi(2)).sqrt();
+        if j[2].a.abs() < STRUCT_TOL * scale || b < STRUCT_TOL * scale {
+            return unsupported(format!(
+                "spherical wrist with parallel axes 2, 3, but a of joint 3 ({}) is zero or the wrist centre lies on \
+                 axis 3: two axes coincide",
+                j[2].a
+            ));
+        }
+        return Ok(IkFamily::SphericalWrist);
+    }
+    unsupported(format!(
+        "neither Pieper family: axes 2, 3, 4 are not parallel (alpha of joints 3, 4 = {:.6}°, {:.6}°, need 0 or \
+         180°) and the wrist is not spherical (a of joints 5, 6 = {} m, {} m and d5 = {} m, need all 0)",
+        deg(j[2].alpha),
+        deg(j[3].alpha),
+        j[4].a,
+        j[5].a,
+        j[4].d
+    ))
+}
+
+/// Constants of the closed form, derived once from the DH table (see the module docs).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct IkGeom {
+    family: IkFamily,
+    /// Inverse of `RotX(alpha1) TransX(a1) TransZ(d1)`: poses are first expressed in the frame that
+    /// joint 1 rotates about its own z.
+    pre_inv: Isometry3<f64>,
+    /// `n · (P - O1)` (the module docs' `K`).
+    k: f64,
+    /// `cos alpha` of joint 3 and 4 rounded to ±1 (parallel family), and their product.
+    s3: f64,
+    s34: f64,
+    /// Planar chain: first link length `a` of joint 3, second link the vector `b` (O4 seen from joint 3).
+    a3: f64,
+    b: (f64, f64),
+    b_norm: f64,
+    /// Sum of |a| and |d|: the length scale of the arm.
+    scale: f64,
+    /// `(cos, sin)` of the offset of joints 1 and 6 (the value a free angle takes is joint value 0).
+    o1: (f64, f64),
+    o6: (f64, f64),
+}
+
+impl IkGeom {
+    pub(crate) fn new(j: &[DhJoint; 6], l: &[LinkConst; 6], family: IkFamily) -> Self {
+        let pre = Isometry3::rotation(Vector3::x() * j[0].alpha) * Isometry3::translation(j[0].a, 0.0, j[0].d);
+        let s3 = if l[2].ca >= 0.0 { 1.0 } else { -1.0 };
+        let s4 = if l[3].ca >= 0.0 { 1.0 } else { -1.0 };
+        // n·(O4 - O1) = d2 + s3 (d3 + cos(alpha4) d4) in both families; the parallel family uses
+        // P = O5 = O4 + a5 x4 + d5 z5, whose extra component along n = s3 s4 z4 is s3 s4 cos(alpha5) d5.
+        let mut k = l[1].d + s3 * (l[2].d + l[3].ca * l[3].d);
+        let b = match family {
+            IkFamily::ParallelAxes234 => {
+                k += s3 * s4 * l[4].ca * l[4].d;
+                (l[3].a, 0.0)
+            }
+            IkFamily::SphericalWrist => (l[3].a, -s3 * l[3].sa * l[3].d),
+        };
+        let scale = j.iter().map(|r| r.a.abs() + r.d.abs()).sum::<f64>().max(f64::MIN_POSITIVE);
+        IkGeom {
+            family,
+            pre_inv: pre.inverse(),
+            k,
+            s3,
+            s34: s3 * s4,
+            a3: l[2].a,
+            b,
+            b_norm: b.0.hypot(b.1),
+            scale,
+            o1: (j[0].offset.cos(), j[0].offset.sin()),
+            o6: (j[5].offset.cos(), j[5].offset.sin()),
+        }
+    }
+}
+
+/// `RotX(alpha) RotZ(theta')` from cached `alpha` trigonometry and `(cos, sin)` of `theta'`.
+#[inline(always)]
+fn link_rot(l: &LinkConst, c: f64, s: f64) -> Matrix3<f64> {
+    Matrix3::new(c, -s, 0.0, l.ca * s, l.ca * c, -l.sa, l.sa * s, l.sa * c, l.ca)
+}
+
+/// `RotZ(theta)` from `(cos, sin)`.
+#[inline(always)]
+fn rot_z(cs: (f64, f64)) -> Matrix3<f64> {
+    Matrix3::new(cs.0, -cs.1, 0.0, cs.1, cs.0, 0.0, 0.0, 0.0, 1.0)
+}
+
+/// Translation of the link transform: `(a, -sin(alpha) d, cos(alpha) d)`.
+#[inline(always)]
+fn link_trans(l: &LinkConst) -> Vector3<f64> {
+    Vector3::new(l.a, -l.sa * l.d, l.ca * l.d)
+}
+
+/// Unit `(cos, sin)` of the angle `arg(u) - arg(v)` of two planar vectors.
+#[inline(always)]
+fn angle_diff(u: (f64, f64), v: (f64, f64)) -> (f64, f64) {
+    let c = u.0 * v.0 + u.1 * v.1;
+    let s = u.1 * v.0 - u.0 * v.1;
+    let h = c.hypot(s);
+    if h > 0.0 {
+        (c / h, s / h)
+    } else {
+        (1.0, 0.0)
+    }
+}
+
+/// Joint value from `(cos, sin)` of `theta'`, removing the offset and wrapping to (-π, π].
+#[inline(always)]
+fn joint(cs: (f64, f64), offset: f64) -> f64 {
+    wrap_angle(cs.1.atan2(cs.0) - offset)
+}
+
+/// θ5 from the cosine `c5` (twist form `cos(a5) cos(a6) - sin(a5) sin(a6) cos θ5'`) and the length
+/// `xy` of the projection that equals `|sin θ5'|` exactly when both twists are ±90°.
+#[inline(always)]
+fn wrist_cos_sin(l5: &LinkConst, l6: &LinkConst, zz: f64, xy: f64) -> Option<(f64, f64)> {
+    let c = (l5.ca * l6.ca - zz) / (l5.sa * l6.sa);
+    if c.abs() > 1.0 + CLAMP_TOL {
+        return None;
+    }
+    let c = c.clamp(-1.0, 1.0);
+    // With ±90° twists `xy` is |sin θ5'| to full precision (no 1 - c² cancellation near θ5' = 0).
+    let s = if l5.ca.abs() < STRUCT_TOL && l6.ca.abs() < STRUCT_TOL { xy } else { (1.0 - c * c).max(0.0).sqrt() };
+    Some((c, s))
+}
+
+impl IkGeom {
+    /// Shoulder roots: `(cos θ1', sin θ1', singular)` for `n · P = K`, `n = RotZ(θ1') (0, -sa2, ca2)`.
+    #[inline(always)]
+    fn shoulder(&self, l2: &LinkConst, p: &Vector3<f64>) -> [Option<(f64, f64, bool)>; 2] {
+        let c = (self.k - l2.ca * p.z) / l2.sa;
+        let r2 = p.x * p.x + p.y * p.y;
+        let r = r2.sqrt();
+        if r < FREE_TOL * self.scale {
+            // Wrist point on the joint-1 axis: any θ1 satisfies the equation iff c = 0.
+            if c.abs() > CLAMP_TOL * self.scale {
+                return [None, None];
+            }
+            let (c1, s1) = self.o1;
+            return [Some((c1, s1, true)), Some((-c1, -s1, true))];
+        }
+        if c.abs() > r * (1.0 + CLAMP_TOL) {
+            return [None, None];
+        }
+        // r sin(θ1' - ψ) = c, r cos(θ1' - ψ) = ±h.
+        let h = ((r - c.abs()) * (r + c.abs())).max(0.0).sqrt();
+        let sing = h < SINGULAR_TOL * self.scale;
+        let root = |hh: f64| {
+            let (cc, ss) = (p.x * hh - p.y * c, p.y * hh + p.x * c);
+            let n = cc.hypot(ss);
+            Some((cc / n, ss / n, sing))
+        };
+        [root(h), root(-h)]
+    }
+
+    /// Planar 2R roots: `x = a3 e(θ2') + R(θ2' + β) b`; returns `((cos θ2', sin θ2'), (cos β, sin β), singular)`.
+    #[inline(always)]
+    fn planar(&self, px: f64, py: f64) -> [Option<((f64, f64), (f64, f64), bool)>; 2] {
+        let (bx, by) = self.b;
+        let bn = self.b_norm;
+        // |p|² = a3² + |b|² + 2 a3 |b| cos(β + γ), γ = arg b.
+        let kk = (px * px + py * py - self.a3 * self.a3 - bn * bn) / (2.0 * self.a3);
+        if kk.abs() > bn * (1.0 + CLAMP_TOL) {
+            return [None, None];
+        }
+        let h = ((bn - kk.abs()) * (bn + kk.abs())).max(0.0).sqrt();
+        let sing = h < SINGULAR_TOL * bn;
+        let root = |hh: f64| {
+            // (cos δ, sin δ) = (kk, hh) / |b|, β = δ - γ.
+            let (cb, sb) = angle_diff((kk, hh), (bx, by));
+            let v = (self.a3 + bx * cb - by * sb, bx * sb + by * cb);
+            Some((angle_diff((px, py), v), (cb, sb), sing))
+        };
+        [root(h), root(-h)]
+    }
+}
+
+impl IkGeom {
+    /// Whether the planar 2R chain reaches `(px, py)`.
+    #[inline(always)]
+    fn planar_reachable(&self, px: f64, py: f64) -> bool {
+        let kk = (px * px + py * py - self.a3 * self.a3 - self.b_norm * self.b_norm) / (2.0 * self.a3);
+        kk.abs() <= self.b_norm * (1.0 + CLAMP_TOL)
+    }
+
+    /// `(cos θ6', sin θ6')` for the aligned wrist of the parallel family when θ6 = 0 is out of reach:
+    /// O4 = C + A cos θ6' + B sin θ6' (a circle, since O4 is affine in the rotation R46ᵀ); pick the
+    /// point whose distance from the planar origin is the middle of the reach annulus, clamped.
+    #[cold]
+    fn free_theta6(&self, planar_at: &dyn Fn((f64, f64)) -> (f64, f64, Matrix3<f64>)) -> (f64, f64) {
+        let (x0, y0, _) = planar_at((1.0, 0.0));
+        let (x1, y1, _) = planar_at((0.0, 1.0));
+        let (x2, y2, _) = planar_at((-1.0, 0.0));
+        let (cx, cy) = (0.5 * (x0 + x2), 0.5 * (y0 + y2));
+        let (ax, ay, bx, by) = (x0 - cx, y0 - cy, x1 - cx, y1 - cy);
+        let rho2 = ax * ax + ay * ay;
+        let cn = cx.hypot(cy);
+        if rho2 < (FREE_TOL * self.scale).powi(2) || cn < FREE_TOL * self.scale {
+            return self.o6; // θ6 does not move O4 (or every point of the circle is alike)
+        }
+        let rho = rho2.sqrt();
+        let target = 0.5 * ((self.a3.abs() - self.b_norm).abs() + self.a3.abs() + self.b_norm);
+        let ct = ((target * target - cn * cn - rho2) / (2.0 * cn * rho)).clamp(-1.0, 1.0);
+        let st = (1.0 - ct * ct).sqrt();
+        let (ux, uy) = (cx / cn, cy / cn);
+        // Offset from the centre: rho (cos t u + sin t u⊥).
+        let (dx, dy) = (rho * (ct * ux - st * uy), rho * (ct * uy + st * ux));
+        angle_diff(((dx * ax + dy * ay) / rho2, (dx * bx + dy * by) / rho2), (1.0, 0.0))
+    }
 }
 
 impl Robot {
     /// Every closed-form solution of `pose` (end-effector pose, tool included), each joint wrapped to
     /// (-π, π], joint limits NOT applied, in a stable branch order. Out of reach: empty, never NaN.
-    pub fn ik_raw(&self, _pose: &Isometry3<f64>) -> IkSolutions {
-        todo!("ik_raw")
+    ///
+    /// Branch order, singular flag and free angles: see the [module docs](self).
+    pub fn ik_raw(&self, pose: &Isometry3<f64>) -> IkSolutions {
+        let kin = self.kin();
+        let g = &kin.ik;
+        let l = &kin.links;
+        let mut out = IkSolutions::empty();
+        if !pose.translation.vector.iter().all(|v| v.is_finite()) || !pose.rotation.coords.iter().all(|v| v.is_finite())
+        {
+            return out;
+        }
+        // Flange pose, in the frame joint 1 rotates in: T' = RotZ(θ1') T16 (module docs).
+        let t = g.pre_inv * pose * self.tool().inverse();
+        let rot = t.rotation.to_rotation_matrix().into_inner();
+        let z6 = rot.column(2).into_owned();
+        let wp = t.translation.vector - l[5].d * z6;
+        let mut slots: [Option<IkSolution>; 8] = [None; 8];
+        for (si, sh) in g.shoulder(&l[1], &wp).into_iter().enumerate() {
+            let Some((c1, s1, sing_s)) = sh else { continue };
+            // G = RotZ(θ1') RotX(alpha2): its columns are x, y of the planar frame and n = z2.
+            let gm =
+                Matrix3::new(c1, -s1 * l[1].ca, s1 * l[1].sa, s1, c1 * l[1].ca, -c1 * l[1].sa, 0.0, l[1].sa, l[1].ca);
+            let o2 = Vector3::new(l[1].a * c1, l[1].a * s1, 0.0);
+            match g.family {
+                IkFamily::ParallelAxes234 => {
+                    let z4 = g.s34 * gm.column(2).into_owned();
+                    let n6 = rot.tr_mul(&z4);
+                    let Some((c5, s5)) = wrist_cos_sin(&l[4], &l[5], n6.z, n6.x.hypot(n6.y)) else { continue };
+                    for (wi, s5) in [s5, -s5].into_iter().enumerate() {
+                        // u = R46ᵀ e_z with θ6' = 0: n6 is u rotated by -θ6'.
+                        let u = (l[4].sa * s5, l[5].ca * l[4].sa * c5 + l[5].sa * l[4].ca);
+                        let uxy = u.0.hypot(u.1);
+                        let r45 = link_rot(&l[4], c5, s5);
+                        let p46 = link_trans(&l[4]) + r45 * link_trans(&l[5]);
+                        // O4 in the planar frame for a given (cos θ6', sin θ6').
+                        let planar_at = |cs6: (f64, f64)| {
+                            let r04 = rot * (r45 * link_rot(&l[5], cs6.0, cs6.1)).transpose();
+                            let d = t.translation.vector - r04 * p46 - o2;
+                            (gm.column(0).dot(&d), gm.column(1).dot(&d), r04)
+                        };
+                        let mut cs6 = if uxy < FREE_TOL { g.o6 } else { angle_diff(u, (n6.x, n6.y)) };
+                        let (mut px, mut py, mut r04) = planar_at(cs6);
+                        if uxy < FREE_TOL && !g.planar_reachable(px, py) {
+                            // Wrist aligned: axes 2, 3, 4, 6 are parallel and θ6 trades off against the
+                            // planar chain, but O4 moves on a circle with θ6 (the offset between axes 4 and
+                            // 6), so θ6 = 0 may leave O4 out of the planar reach. Then θ6 puts O4 on the
+                            // circle where its distance is mid-way in the reach annulus (or nearest to it).
+                            cs6 = g.free_theta6(&planar_at);
+                            (px, py, r04) = planar_at(cs6);
+                        }
+                        // φ = θ2' + s3 θ3' + s34 θ4' from the x axis of frame 4 in the planar frame.
+                        let x4 = r04.column(0);
+                        let phi = gm.column(1).dot(&x4).atan2(gm.column(0).dot(&x4));
+                        for (ei, pl) in g.planar(px, py).into_iter().enumerate() {
+                            let Some((cs2, csb, sing_e)) = pl else { continue };
+                            let th2 = cs2.1.atan2(cs2.0);
+                            let beta = csb.1.atan2(csb.0);
+                            let th4 = g.s34 * (phi - th2 - beta);
+                            let q = [
+                                joint((c1, s1), l[0].offset),
+                                wrap_angle(th2 - l[1].offset),
+                                wrap_angle(g.s3 * beta - l[2].offset),
+                                wrap_angle(th4 - l[3].offset),
+                                joint((c5, s5), l[4].offset),
+                                joint(cs6, l[5].offset),
+                            ];
+                            let singular = sing_s || sing_e || uxy < SINGULAR_TOL;
+                            let branch = 4 * si + 2 * wi + ei;
+                            slots[branch] = Some(IkSolution { q, branch: branch as u8, singular });
+                        }
+                    }
+                }
+                IkFamily::SphericalWrist => {
+                    let d = wp - o2;
+                    let (px, py) = (gm.column(0).dot(&d), gm.column(1).dot(&d));
+                    for (ei, pl) in g.planar(px, py).into_iter().enumerate() {
+                        let Some((cs2, csb, sing_e)) = pl else { continue };
+                        let cs3 = (csb.0, g.s3 * csb.1);
+                        let r03 = gm * rot_z(cs2) * link_rot(&l[2], cs3.0, cs3.1);
+                        // R' = RotX(alpha4)ᵀ R03ᵀ R06 = RotZ(θ4') RotX(a5) RotZ(θ5') RotX(a6) RotZ(θ6').
+                        let rp = link_rot(&l[3], 1.0, 0.0).tr_mul(&r03.tr_mul(&rot));
+                        let m = rp.column(2);
+                        let Some((c5, s5)) = wrist_cos_sin(&l[4], &l[5], m.z, m.x.hypot(m.y)) else { continue };
+                        for (wi, s5) in [s5, -s5].into_iter().enumerate() {
+                            // v = RotX(a5) RotZ(θ5') RotX(a6) e_z: m is v rotated by θ4'.
+                            let v = (l[5].sa * s5, -l[4].ca * l[5].sa * c5 - l[4].sa * l[5].ca);
+                            let vxy = v.0.hypot(v.1);
+                            let r5 = link_rot(&l[4], c5, s5);
+                            let (cs4, cs6) = if vxy < FREE_TOL {
+                                // Wrist aligned: θ6 = 0, θ4 takes the whole rotation about z4.
+                                let x = rp * (r5 * link_rot(&l[5], g.o6.0, g.o6.1)).transpose();
+                                (angle_diff((x[(0, 0)], x[(1, 0)]), (1.0, 0.0)), g.o6)
+                            } else {
+                                let cs4 = angle_diff((m.x, m.y), v);
+                                // θ6 from the whole rotation, so a rounding slip of θ4 is not passed on.
+                                let y = (rot_z(cs4) * r5 * link_rot(&l[5], 1.0, 0.0)).tr_mul(&rp);
+                                (cs4, angle_diff((y[(0, 0)], y[(1, 0)]), (1.0, 0.0)))
+                            };
+                            let q = [
+                                joint((c1, s1), l[0].offset),
+                                joint(cs2, l[1].offset),
+                                joint(cs3, l[2].offset),
+                                joint(cs4, l[3].offset),
+                                joint((c5, s5), l[4].offset),
+                                joint(cs6, l[5].offset),
+                            ];
+                            let singular = sing_s || sing_e || vxy < SINGULAR_TOL;
+                            let branch = 4 * si + 2 * wi + ei;
+                            slots[branch] = Some(IkSolution { q, branch: branch as u8, singular });
+                        }
+                    }
+                }
+            }
+        }
+        for s in slots.into_iter().flatten() {
+            out.push(s);
+        }
+        out
     }
 
     /// All solutions within the joint limits; for a joint whose range is wider than 360°, every
     /// 2π-equivalent inside the limits is listed. Ordered by branch, then by equivalent.
-    pub fn ik(&self, _pose: &Isometry3<f64>) -> Vec<IkSolution> {
-        todo!("ik")
+    ///
+    /// Equivalents are enumerated joint 1 first (most significant), each joint's values ascending.
+    pub fn ik(&self, pose: &Isometry3<f64>) -> Vec<IkSolution> {
+        let mut out = Vec::new();
+        for s in self.ik_raw(pose).iter() {
+            // Per joint: the equivalents q + 2πk, k in lo..=hi, inside [min, max] (1e-9 rad slack, as
+            // `within_limits`).
+            let ranges: [(i64, i64); 6] = std::array::from_fn(|i| self.equivalent_range(i, s.q[i]));
+            if ranges.iter().any(|&(lo, hi)| lo > hi) {
+                continue;
+            }
+            let mut k: [i64; 6] = std::array::from_fn(|i| ranges[i].0);
+            'odometer: loop {
+                let q = std::array::from_fn(|i| s.q[i] + 2.0 * PI * k[i] as f64);
+                out.push(IkSolution { q, ..*s });
+                // Joint 6 turns fastest.
+                let mut i = 6;
+                loop {
+                    if i == 0 {
+                        break 'odometer;
+                    }
+                    i -= 1;
+                    k[i] += 1;
+                    if k[i] <= ranges[i].1 {
+                        break;
+                    }
+                    k[i] = ranges[i].0;
+                }
+            }
+        }
+        out
     }
 
     /// The configuration equal to `q` modulo 2π per joint, inside the limits and, joint by joint,
     /// nearest to `reference`. `Err(j)` names the first (0-based) joint with no equivalent in its limits.
-    pub fn nearest_equivalent(&self, _q: &[f64; 6], _reference: &[f64; 6]) -> std::result::Result<[f64; 6], usize> {
-        todo!("nearest_equivalent")
+    pub fn nearest_equivalent(&self, q: &[f64; 6], reference: &[f64; 6]) -> std::result::Result<[f64; 6], usize> {
+        let mut out = [0.0; 6];
+        for i in 0..6 {
+            if !q[i].is_finite() {
+                return Err(i);
+            }
+            let (lo, hi) = self.equivalent_range(i, q[i]);
+            if lo > hi {
+                return Err(i);
+            }
+            // The equivalents are evenly spaced, so the nearest admissible one is the nearest one clamped.
+            let k = if reference[i].is_finite() { ((reference[i] - q[i]) / (2.0 * PI)).round() as i64 } else { 0 };
+            out[i] = q[i] + 2.0 * PI * k.clamp(lo, hi) as f64;
+        }
+        Ok(out)
+    }
+
+    /// Range `lo..=hi` of `k` with `q + 2πk` inside the limits of joint `i` (empty when `lo > hi`).
+    fn equivalent_range(&self, i: usize, q: f64) -> (i64, i64) {
+        let j = &self.joints()[i];
+        let lo = ((j.min - 1e-9 - q) / (2.0 * PI)).ceil();
+        let hi = ((j.max + 1e-9 - q) / (2.0 * PI)).floor();
+        // Limits are finite (validated), so these are small integers.
+        (lo.clamp(-1e6, 1e6) as i64, hi.clamp(-1e6, 1e6) as i64)
     }
 }
