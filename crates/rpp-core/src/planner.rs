@@ -22,6 +22,7 @@ use crate::search::{astar, LatticePath, Phase1Error, Phase1Problem};
 use nalgebra::{Isometry3, Point3, Translation3};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
+use std::sync::OnceLock;
 use std::time::Instant;
 
 /// Progress of a plan, reported while Phase 1 trains.
@@ -123,6 +124,24 @@ struct Planner<'s> {
     increments: Vec<Increment>,
     selection: Selection,
     header: PlanHeader,
+    /// The first node's orientation: every accumulated RPY lies on its grid of `180°/n` steps.
+    reference: [f64; 3],
+    cache: StaticCache,
+}
+
+/// Static validity of one (lattice state, grid orientation): IK at the node, limits, singularity and
+/// collision. It does not depend on the previous node, and every first configuration and every
+/// alternation asks it again, so it is computed once.
+#[derive(Clone, Debug)]
+struct StaticCheck {
+    any_valid: bool,
+    rejections: Vec<Rejection>,
+}
+
+/// Lazily filled per state (only states on some Phase-1 path are ever touched), then per orientation.
+struct StaticCache {
+    per_state: Vec<OnceLock<Box<[OnceLock<StaticCheck>]>>>,
+    cells: usize,
 }
 
 impl<'s> Planner<'s> {
@@ -143,7 +162,25 @@ impl<'s> Planner<'s> {
             singularity_eps: p.singularity_eps,
         };
         let header = header(scene);
-        Ok(Planner { scene, checker, lattice, motion, n, increments: increments(n, order), selection, header })
+        let r = match scene.mode {
+            Mode::Rpp => scene.target_rpy_deg,
+            Mode::Fp => scene.start_rpy_deg,
+        };
+        let reference = [r[0].to_radians(), r[1].to_radians(), r[2].to_radians()];
+        let cache =
+            StaticCache { per_state: (0..lattice.len()).map(|_| OnceLock::new()).collect(), cells: (2 * n).pow(3) };
+        Ok(Planner {
+            scene,
+            checker,
+            lattice,
+            motion,
+            n,
+            increments: increments(n, order),
+            selection,
+            header,
+            reference,
+            cache,
+        })
     }
 
     fn robot(&self) -> &crate::robot::Robot {
@@ -226,11 +263,36 @@ impl<'s> Planner<'s> {
     }
 
     fn reference_rpy(&self) -> [f64; 3] {
-        let r = match self.scene.mode {
-            Mode::Rpp => self.scene.target_rpy_deg,
-            Mode::Fp => self.scene.start_rpy_deg,
-        };
-        [r[0].to_radians(), r[1].to_radians(), r[2].to_radians()]
+        self.reference
+    }
+
+    /// Index of an accumulated RPY on the reference grid: `(rpy - reference) / (180°/n)` mod 2n per axis.
+    fn grid_index(&self, rpy: [f64; 3]) -> usize {
+        let two_n = 2 * self.n as i64;
+        let step = std::f64::consts::PI / self.n as f64;
+        let k = |a: usize| (((rpy[a] - self.reference[a]) / step).round() as i64).rem_euclid(two_n) as usize;
+        (k(0) * two_n as usize + k(1)) * two_n as usize + k(2)
+    }
+
+    fn static_check(&self, state: usize, c: &Candidate) -> &StaticCheck {
+        let cells =
+            self.cache.per_state[state].get_or_init(|| (0..self.cache.cells).map(|_| OnceLock::new()).collect());
+        cells[self.grid_index(c.rpy)].get_or_init(|| {
+            let pose = self.pose_at(self.lattice.point(state), c);
+            let sols = self.robot().ik_raw(&pose);
+            if sols.is_empty() {
+                return StaticCheck { any_valid: false, rejections: vec![Rejection::NoIk] };
+            }
+            let mut rejections = Vec::new();
+            let mut any_valid = false;
+            for s in sols.iter() {
+                match self.admit(&s.q, &s.q) {
+                    Ok(_) => any_valid = true,
+                    Err(why) => rejections.push(why),
+                }
+            }
+            StaticCheck { any_valid, rejections }
+        })
     }
 
     /// Blocked states: obstacle centres / states inside obstacles, then (optionally) unreachable ones.
@@ -260,26 +322,17 @@ impl<'s> Planner<'s> {
     }
 
     /// One candidate at one node (eq. 11 constraints and the motion of SPEC §5.4).
-    fn evaluate(&self, prev_pose: &Isometry3<f64>, prev_q: &[f64; 6], pose: &Isometry3<f64>) -> Evaluated {
+    fn evaluate(&self, prev_pose: &Isometry3<f64>, prev_q: &[f64; 6], state: usize, c: &Candidate) -> Evaluated {
         let mut reasons = Reasons::new();
-        let sols = self.robot().ik_raw(pose);
-        if sols.is_empty() {
-            add_reason(&mut reasons, &Rejection::NoIk);
+        let stat = self.static_check(state, c);
+        for why in &stat.rejections {
+            add_reason(&mut reasons, why);
+        }
+        if !stat.any_valid {
             return Evaluated::Rejected(reasons);
         }
-        let admitted: Vec<[f64; 6]> = sols
-            .iter()
-            .filter_map(|s| match self.admit(&s.q, prev_q) {
-                Ok(q) => Some(q),
-                Err(why) => {
-                    add_reason(&mut reasons, &why);
-                    None
-                }
-            })
-            .collect();
-        if admitted.is_empty() {
-            return Evaluated::Rejected(reasons);
-        }
+        let pose = self.pose_at(self.lattice.point(state), c);
+        let pose = &pose;
         let robot = self.robot();
         match self.motion.interpolation {
             // The tracked branch fixes Θ(t) from Θ(t-1): one configuration per candidate.
@@ -295,6 +348,8 @@ impl<'s> Planner<'s> {
             },
             Interpolation::Joint => {
                 let mut best: Option<([f64; 6], Vec<[f64; 6]>, f64)> = None;
+                let admitted =
+                    robot.ik_raw(pose).iter().filter_map(|s| self.admit(&s.q, prev_q).ok()).collect::<Vec<_>>();
                 for q in admitted {
                     match joint_motion(&self.checker, &self.motion, prev_q, &q) {
                         Ok(samples) => {
@@ -317,6 +372,7 @@ impl<'s> Planner<'s> {
     /// Algorithm 1 along `positions` (planning order) from the first node's orientation and configuration.
     fn phase2(
         &self,
+        states: &[usize],
         positions: &[[f64; 3]],
         rpy0: [f64; 3],
         q0: [f64; 6],
@@ -330,10 +386,8 @@ impl<'s> Planner<'s> {
             let mut reasons = Reasons::new();
             let mut chosen: Option<(Candidate, [f64; 6], Vec<[f64; 6]>, f64)> = None;
             for group in CandidateGroups::new(prev.rpy, &self.increments, self.n) {
-                let results: Vec<Evaluated> = group
-                    .par_iter()
-                    .map(|c| self.evaluate(&prev_pose, &prev.q, &self.pose_at(positions[t], c)))
-                    .collect();
+                let results: Vec<Evaluated> =
+                    group.par_iter().map(|c| self.evaluate(&prev_pose, &prev.q, states[t], c)).collect();
                 for (c, r) in group.iter().zip(results) {
                     match r {
                         Evaluated::Feasible { q, samples, cost } => {
@@ -479,7 +533,7 @@ impl<'s> Planner<'s> {
             let outcome = match scene.mode {
                 Mode::Rpp => {
                     let results: Vec<_> =
-                        first_configs.par_iter().map(|q0| self.phase2(&positions, rpy0, *q0)).collect();
+                        first_configs.par_iter().map(|q0| self.phase2(&path.states, &positions, rpy0, *q0)).collect();
                     pick(results)
                 }
                 // SPEC §5.5: the first start configuration that yields a plan is kept.
@@ -487,7 +541,7 @@ impl<'s> Planner<'s> {
                     let mut fails = Vec::new();
                     let mut found = None;
                     for q0 in &first_configs {
-                        match self.phase2(&positions, rpy0, *q0) {
+                        match self.phase2(&path.states, &positions, rpy0, *q0) {
                             Ok(ok) => {
                                 found = Some(ok);
                                 break;
