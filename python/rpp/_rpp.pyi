@@ -78,6 +78,8 @@ class Robot:
     def weights(self) -> list[float]: ...
     def fk(self, q_deg: ArrayLike) -> FloatArray:
         """``(6,)`` → ``(4, 4)``; ``(N, 6)`` → ``(N, 4, 4)``."""
+    def frames(self, q_deg: ArrayLike) -> FloatArray:
+        """Frames 0..6 at ``(6,)`` degrees, ``(7, 4, 4)``."""
     def ik(self, pose: ArrayLike) -> FloatArray:
         """All solutions within the limits, ``(k, 6)`` degrees."""
     def ik_batch(self, poses_in: ArrayLike) -> tuple[FloatArray, npt.NDArray[np.int64]]:

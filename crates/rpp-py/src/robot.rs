@@ -110,6 +110,13 @@ impl PyRobot {
         }
     }
 
+    /// Frames 0..=6 at a `(6,)` configuration in degrees, `(7, 4, 4)`: frame 0 is the base (world),
+    /// frame 6 the flange (before the tool); row i's translation is the origin `O_i`.
+    fn frames<'py>(&self, py: Python<'py>, q_deg: ArrayIn<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let q = config_deg(&q_deg, "q_deg")?;
+        Ok(poses_array(&self.inner.frames(&q)).into_pyarray(py))
+    }
+
     /// Every IK solution of a `(4, 4)` pose within the joint limits, `(k, 6)` degrees, in the
     /// core's order (by branch, then by 2π-equivalent: a joint wider than 360° lists each
     /// equivalent inside its limits, so k can exceed 8). Out of reach: `(0, 6)`.
