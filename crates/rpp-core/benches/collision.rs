@@ -1,1 +1,102 @@
-fn main() {}
+//! Configuration checks against the paper's obstacle set 1 (14 spheres, R = 0.3 m, r = 0.5 m) and the
+//! validation of a 1 m Cartesian motion.
+//!
+//! `cargo bench -p rpp-core --bench collision`. The per-configuration groups run over 1000 random
+//! in-limit configurations per iteration (throughput in elements), so time / 1000 is one check.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use nalgebra::{Point3, Translation3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rpp_core::collision::{CollisionChecker, CollisionModel, CollisionWorld, Obstacle};
+use rpp_core::motion::{cartesian_motion, check_configuration, joint_motion, MotionParams};
+use rpp_core::presets::paper_6dof;
+use std::hint::black_box;
+
+fn obstacle_set_1() -> Vec<Obstacle> {
+    let mut out = Vec::new();
+    for z in -5..=3 {
+        out.push(Obstacle::Sphere { center: Point3::new(0.0, 2.0, z as f64), radius: 0.3 });
+    }
+    for z in -5..=-1 {
+        out.push(Obstacle::Sphere { center: Point3::new(0.0, 3.0, z as f64), radius: 0.3 });
+    }
+    out
+}
+
+fn checker(model: CollisionModel) -> CollisionChecker {
+    CollisionChecker::new(paper_6dof(), CollisionWorld::new(obstacle_set_1()).unwrap(), model, 1.0).unwrap()
+}
+
+fn random_qs(n: usize, seed: u64) -> Vec<[f64; 6]> {
+    let robot = paper_6dof();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n).map(|_| std::array::from_fn(|i| rng.random_range(robot.joints()[i].min..=robot.joints()[i].max))).collect()
+}
+
+fn configuration_checks(c: &mut Criterion) {
+    let qs = random_qs(1000, 1);
+    let mut g = c.benchmark_group("collision/set1");
+    g.throughput(Throughput::Elements(qs.len() as u64));
+    for (name, model) in [("full", CollisionModel::Full), ("paper", CollisionModel::Paper)] {
+        let chk = checker(model);
+        let free = qs.iter().filter(|q| !chk.collides(q)).count();
+        eprintln!("{name}: {free} of {} random configurations are collision-free", qs.len());
+        g.bench_with_input(BenchmarkId::new("with_fk", name), &qs, |b, qs| {
+            b.iter(|| qs.iter().filter(|q| chk.collides(black_box(q))).count())
+        });
+        let envs: Vec<_> = qs.iter().map(|q| chk.envelope(q)).collect();
+        g.bench_with_input(BenchmarkId::new("without_fk", name), &envs, |b, envs| {
+            b.iter(|| envs.iter().filter(|e| chk.first_contact_in(black_box(e)).is_some()).count())
+        });
+        g.bench_with_input(BenchmarkId::new("fk_only", name), &qs, |b, qs| {
+            b.iter(|| qs.iter().map(|q| chk.envelope(black_box(q)).len()).sum::<usize>())
+        });
+        // Worst case: collision-free configurations only (every capsule against every sphere block).
+        let free_qs: Vec<_> = qs.iter().copied().filter(|q| !chk.collides(q)).collect();
+        g.throughput(Throughput::Elements(free_qs.len() as u64));
+        g.bench_with_input(BenchmarkId::new("with_fk_free_only", name), &free_qs, |b, qs| {
+            b.iter(|| qs.iter().filter(|q| chk.collides(black_box(q))).count())
+        });
+        g.throughput(Throughput::Elements(qs.len() as u64));
+    }
+    // The whole of check_configuration (limits, |det J|, collision).
+    let chk = checker(CollisionModel::Full);
+    g.bench_with_input(BenchmarkId::new("check_configuration", "full"), &qs, |b, qs| {
+        b.iter(|| qs.iter().filter(|q| check_configuration(&chk, black_box(q), 1e-3).is_ok()).count())
+    });
+    g.finish();
+}
+
+/// A configuration whose 1 m straight move along +x (orientation kept) is valid against set 1.
+fn valid_one_metre_move(chk: &CollisionChecker, params: &MotionParams) -> ([f64; 6], nalgebra::Isometry3<f64>) {
+    for q in random_qs(10_000, 2) {
+        let from = chk.robot().fk(&q);
+        let to = Translation3::from(Vector3::new(1.0, 0.0, 0.0)) * from;
+        if cartesian_motion(chk, params, &from, &q, &to).is_ok() {
+            return (q, to);
+        }
+    }
+    panic!("no valid 1 m move among 10 000 random configurations");
+}
+
+fn motions(c: &mut Criterion) {
+    let chk = checker(CollisionModel::Full);
+    let params = MotionParams::default();
+    let (q, to) = valid_one_metre_move(&chk, &params);
+    let from = chk.robot().fk(&q);
+    let samples = cartesian_motion(&chk, &params, &from, &q, &to).unwrap();
+    eprintln!("1 m cartesian motion: {} samples", samples.len());
+    let q_to = *samples.last().unwrap();
+    let mut g = c.benchmark_group("motion/set1");
+    g.bench_function("cartesian_1m", |b| {
+        b.iter(|| cartesian_motion(&chk, &params, black_box(&from), black_box(&q), black_box(&to)).unwrap().len())
+    });
+    g.bench_function("joint_1m", |b| {
+        b.iter(|| joint_motion(&chk, &params, black_box(&q), black_box(&q_to)).map(|s| s.len()).unwrap_or(0))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, configuration_checks, motions);
+criterion_main!(benches);

@@ -315,6 +315,29 @@ impl HotSegment {
     }
 }
 
+/// The capsules of the arm at one configuration, in a fixed array (no allocation), as
+/// [`CollisionChecker::envelope`] builds them.
+#[derive(Clone, Copy, Debug)]
+pub struct Envelope {
+    segments: [HotSegment; MAX_SEGMENTS],
+    len: usize,
+}
+
+impl Envelope {
+    /// Number of capsules.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    /// Whether the model has no capsule at all (a degenerate DH table).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    /// Capsule `i` in chain order.
+    pub fn capsule(&self, i: usize) -> Option<Capsule> {
+        self.segments[..self.len].get(i).map(HotSegment::capsule)
+    }
+}
+
 /// The arm's envelope against a world: thread-safe (`&self`), built once.
 #[derive(Clone, Debug)]
 pub struct CollisionChecker {
@@ -331,6 +354,8 @@ pub struct CollisionChecker {
     /// The model's segments, zero-length ones dropped.
     segments: [SegmentDef; MAX_SEGMENTS],
     segment_radius: [f64; MAX_SEGMENTS],
+    /// `1 / (k |b - a|)^2`: a constant of the DH table, so no division per check.
+    segment_inv_len2: [f64; MAX_SEGMENTS],
     n_segments: usize,
 }
 
@@ -349,6 +374,7 @@ impl CollisionChecker {
             offset: std::array::from_fn(|i| j[i].offset),
             segments: [FULL_SEGMENTS[0]; MAX_SEGMENTS],
             segment_radius: [0.0; MAX_SEGMENTS],
+            segment_inv_len2: [1.0; MAX_SEGMENTS],
             n_segments: 0,
             robot,
             world,
@@ -363,8 +389,10 @@ impl CollisionChecker {
             CollisionModel::Paper => &PAPER_SEGMENTS,
         };
         for def in defs {
-            if (pts[def.end as usize] - pts[def.start as usize]).norm() > 1e-12 {
+            let len = (pts[def.end as usize] - pts[def.start as usize]).norm();
+            if len > 1e-12 {
                 c.segments[c.n_segments] = *def;
+                c.segment_inv_len2[c.n_segments] = 1.0 / (safety_factor * len).powi(2);
                 c.segment_radius[c.n_segments] = c.robot.link_radii()[def.link as usize - 1];
                 c.n_segments += 1;
             }
@@ -393,6 +421,11 @@ impl CollisionChecker {
     /// the segments need it (`O6` does not depend on `q6`, so five `sin_cos`).
     #[inline]
     fn chain_points(&self, q: &[f64; 6]) -> ChainPoints {
+        // The five angles first, independent of each other, so their evaluation overlaps.
+        let mut sc = [(0.0, 1.0); 5];
+        for (i, v) in sc.iter_mut().enumerate() {
+            *v = fast_sin_cos(q[i] + self.offset[i]);
+        }
         let mut pts = [Vector3::zeros(); 8];
         // Columns x, y, z of the rotation of frame i (frame 0 = world) and its origin.
         let (mut x, mut y, mut z) = (Vector3::x(), Vector3::y(), Vector3::z());
@@ -412,7 +445,7 @@ impl CollisionChecker {
             p = m + z_next * self.d[i];
             pts[i] = p;
             if i < 5 {
-                let (s, c) = (q[i] + self.offset[i]).sin_cos();
+                let (s, c) = sc[i];
                 let x_next = x * c + u * s;
                 y = u * c - x * s;
                 x = x_next;
@@ -444,7 +477,7 @@ impl CollisionChecker {
             *hs = HotSegment {
                 a,
                 d,
-                inv_len2: 1.0 / d.norm_squared(),
+                inv_len2: self.segment_inv_len2[k],
                 radius: r,
                 lo: [a.x.min(b.x) - r, a.y.min(b.y) - r, a.z.min(b.z) - r],
                 hi: [a.x.max(b.x) + r, a.y.max(b.y) + r, a.z.max(b.z) + r],
@@ -460,6 +493,13 @@ impl CollisionChecker {
         segs[..n].iter().map(HotSegment::capsule).collect()
     }
 
+    /// The envelope at `q` without allocation: the forward-kinematics half of a configuration check
+    /// (see [`CollisionChecker::first_contact_in`]).
+    pub fn envelope(&self, q: &[f64; 6]) -> Envelope {
+        let (segments, len) = self.hot_segments(q);
+        Envelope { segments, len }
+    }
+
     /// Whether any capsule touches any obstacle (distance <= r_i + R_j), with early exit.
     pub fn collides(&self, q: &[f64; 6]) -> bool {
         self.first_contact(q).is_some()
@@ -469,8 +509,13 @@ impl CollisionChecker {
     ///
     /// A non-finite `q` never passes as free: its NaN distances count as touching.
     pub fn first_contact(&self, q: &[f64; 6]) -> Option<Contact> {
-        let (segs, n) = self.hot_segments(q);
-        for s in &segs[..n] {
+        self.first_contact_in(&self.envelope(q))
+    }
+
+    /// [`CollisionChecker::first_contact`] on an envelope already computed (the distance half of a
+    /// configuration check).
+    pub fn first_contact_in(&self, envelope: &Envelope) -> Option<Contact> {
+        for s in &envelope.segments[..envelope.len] {
             let sphere = self.first_sphere(s);
             let limit = sphere.unwrap_or(usize::MAX);
             let boxed = self.world.boxes.iter().take_while(|b| b.index < limit).find(|b| box_touches(s, b));
@@ -550,6 +595,51 @@ impl CollisionChecker {
     }
 }
 
+/// `(sin x, cos x)` within about 1 ulp, several times faster than `f64::sin_cos` (two libm calls),
+/// which would otherwise dominate a configuration check. Reduction by multiples of π/2 with the
+/// two-part constant of fdlibm (`PIO2_HI` has 33 significant bits, so `n * PIO2_HI` is exact for the
+/// small `n` of joint angles), then fdlibm's minimax kernels on [-π/4, π/4]. Outside ±2^20 (never a
+/// joint angle) and for non-finite input it defers to the standard library.
+#[inline]
+fn fast_sin_cos(x: f64) -> (f64, f64) {
+    const PIO2_HI: f64 = 1.570_796_326_734_125_614_17e+00;
+    const PIO2_LO: f64 = 6.077_100_506_506_192_249_32e-11;
+    const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-01;
+    const S1: f64 = -1.666_666_666_666_663_243_48e-01;
+    const S2: f64 = 8.333_333_333_322_489_461_24e-03;
+    const S3: f64 = -1.984_126_982_985_794_931_34e-04;
+    const S4: f64 = 2.755_731_370_707_006_767_89e-06;
+    const S5: f64 = -2.505_076_025_340_686_341_95e-08;
+    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+    const C1: f64 = 4.166_666_666_666_660_190_37e-02;
+    const C2: f64 = -1.388_888_888_887_410_957_49e-03;
+    const C3: f64 = 2.480_158_728_947_672_941_78e-05;
+    const C4: f64 = -2.755_731_435_139_066_330_35e-07;
+    const C5: f64 = 2.087_572_321_298_174_827_90e-09;
+    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+    if !(x.abs() < 1_048_576.0) {
+        return x.sin_cos();
+    }
+    // Round to nearest by the 1.5 * 2^52 trick: `f64::round` is a libm call on baseline x86-64.
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let n = (x * INV_PIO2 + SHIFT) - SHIFT;
+    let r = (x - n * PIO2_HI) - n * PIO2_LO;
+    let z = r * r;
+    let w = z * z;
+    let sr = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    let sin_r = r + z * r * (S1 + z * sr);
+    let cr = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let one_minus = 1.0 - hz;
+    let cos_r = one_minus + (((1.0 - one_minus) - hz) + z * cr);
+    // Quadrant n mod 4: 0 (s, c), 1 (c, -s), 2 (-s, -c), 3 (-c, s); selects rather than a jump table.
+    let quadrant = (n as i64) & 3;
+    let (s, c) = if quadrant & 1 == 0 { (sin_r, cos_r) } else { (cos_r, sin_r) };
+    let s = if quadrant & 2 == 0 { s } else { -s };
+    let c = if (quadrant + 1) & 2 == 0 { c } else { -c };
+    (s, c)
+}
+
 /// Whether capsule `s` touches box `b` (parry; GJK, so "exactly touching" holds to its tolerance).
 fn box_touches(s: &HotSegment, b: &BoxObstacle) -> bool {
     // Parry's support-map queries misbehave on NaN; a NaN capsule is treated as touching.
@@ -582,6 +672,26 @@ fn box_clearance(s: &HotSegment, b: &BoxObstacle) -> f64 {
 mod tests {
     use super::*;
     use crate::presets::paper_6dof;
+
+    #[test]
+    fn fast_sin_cos_matches_std() {
+        // Dense over the joint range and beyond (±4π covers ±360° plus offsets), and the quadrant seams.
+        let mut worst: f64 = 0.0;
+        for i in -2_000_000..=2_000_000 {
+            let x = i as f64 * (4.0 * std::f64::consts::PI / 2_000_000.0) + 1e-7 * (i % 7) as f64;
+            let (s, c) = fast_sin_cos(x);
+            worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
+        }
+        assert!(worst < 4e-16, "worst error {worst:e}");
+        for k in -8..=8 {
+            let x = k as f64 * std::f64::consts::FRAC_PI_4;
+            let (s, c) = fast_sin_cos(x);
+            assert!((s - x.sin()).abs() < 4e-16 && (c - x.cos()).abs() < 4e-16, "{x}");
+        }
+        let (s, c) = fast_sin_cos(f64::NAN);
+        assert!(s.is_nan() && c.is_nan());
+        assert_eq!(fast_sin_cos(3e7), 3e7f64.sin_cos());
+    }
 
     #[test]
     fn hot_chain_matches_frames() {
