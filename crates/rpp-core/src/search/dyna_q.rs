@@ -1,7 +1,10 @@
 //! Dyna-Q and Q-learning on the lattice (SPEC §5.2; paper eq. 2, 6, 7, §3.2.5).
-//! STUB: signatures are the contract; bodies are being written.
 
+use super::astar::bfs;
 use super::{LatticePath, Phase1Error, Phase1Problem};
+use crate::lattice::{action_axes, ACTIONS, MOVE_LENGTH};
+use rand::{Rng, RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 /// The reward of SPEC §5.2.
@@ -87,11 +90,366 @@ pub struct DynaQOutcome {
     pub stats: Vec<EpisodeStats>,
 }
 
-/// Trains and returns the greedy path. `progress` is called every few episodes and at the end.
+/// With `early_stop`, training stops once the greedy roll-out has reached the goal with the same
+/// composition of moves (hence the same number of moves and the same Euclidean length) after this
+/// many consecutive episodes. `converged_episode` is then the first episode of that run.
+pub const EARLY_STOP_WINDOW: usize = 500;
+
+/// Number of actions.
+const NA: usize = ACTIONS.len();
+
+/// Reward of eq. 7 (and of the `length` variant) for the goal, a blocked state, leaving the box.
+const R_GOAL: f64 = 200.0;
+const R_BLOCKED: f64 = -100.0;
+const R_OUTSIDE: f64 = -5.0;
+
+/// The deterministic environment, tabulated once: for every `(s, a)` (index `s * 26 + a`) the state
+/// the agent is in afterwards (`s` itself after a blocked or out-of-box move) and the reward.
+/// Dyna-Q's model of a pair is exactly this entry, so the model only records *which* pairs it
+/// has seen.
+///
+/// Each entry is packed in one `u32`, `next << 4 | reward code`, with the reward itself in a
+/// 16-entry table: the planning loop is bound by memory traffic, and 4 bytes a pair keeps the
+/// table (138 kB on the paper's lattice) in L2 next to the Q-table.
+struct Env {
+    packed: Vec<u32>,
+    rewards: [f64; 16],
+}
+
+/// Reward codes of [`Env`]: the index into `Env::rewards`.
+const CODE_OUTSIDE: u32 = 0;
+const CODE_BLOCKED: u32 = 1;
+const CODE_CLOSER: u32 = 2;
+const CODE_NOT_CLOSER: u32 = 3;
+/// `CODE_MOVE + axes`: a free move along `axes` axes (length reward); `CODE_GOAL + axes`: the move
+/// into the goal.
+const CODE_MOVE: u32 = 4;
+const CODE_GOAL: u32 = 8;
+
+/// Largest state count the packed table can index (28 bits of state).
+const MAX_STATES: usize = 1 << 28;
+
+impl Env {
+    fn new(problem: &Phase1Problem<'_>, reward: Reward) -> Self {
+        let lattice = problem.lattice;
+        let n = lattice.len();
+        let neighbors = lattice.neighbor_table();
+        let goal_c = lattice.coords(problem.goal);
+        // Squared distance to the goal in lattice units: exact integers, so "shrinks" is exact.
+        let d2 = |s: usize| -> u64 {
+            let c = lattice.coords(s);
+            (0..3).map(|i| (c[i].abs_diff(goal_c[i]) as u64).pow(2)).sum()
+        };
+        let mut rewards = [0.0; 16];
+        rewards[CODE_OUTSIDE as usize] = R_OUTSIDE;
+        rewards[CODE_BLOCKED as usize] = R_BLOCKED;
+        rewards[CODE_CLOSER as usize] = 1.0;
+        rewards[CODE_NOT_CLOSER as usize] = -1.0;
+        for axes in 1..=3 {
+            let len = MOVE_LENGTH[axes];
+            rewards[CODE_MOVE as usize + axes] = -len;
+            rewards[CODE_GOAL as usize + axes] = if reward == Reward::Paper { R_GOAL } else { R_GOAL - len };
+        }
+        let mut packed = vec![0u32; n * NA];
+        for s in 0..n {
+            let ds = d2(s);
+            for a in 0..NA {
+                let sa = s * NA + a;
+                let t = neighbors[sa];
+                let axes = action_axes(a) as u32;
+                let (t, code) = if t == u32::MAX {
+                    (s as u32, CODE_OUTSIDE)
+                } else if problem.blocked[t as usize] {
+                    (s as u32, CODE_BLOCKED)
+                } else if t as usize == problem.goal {
+                    (t, CODE_GOAL + axes)
+                } else {
+                    let code = match reward {
+                        Reward::Paper if d2(t as usize) < ds => CODE_CLOSER,
+                        Reward::Paper => CODE_NOT_CLOSER,
+                        Reward::Length => CODE_MOVE + axes,
+                    };
+                    (t, code)
+                };
+                packed[sa] = t << 4 | code;
+            }
+        }
+        Env { packed, rewards }
+    }
+
+    /// The state after `(s, a)`.
+    #[inline(always)]
+    fn next(&self, sa: usize) -> usize {
+        (self.packed[sa] >> 4) as usize
+    }
+}
+
+/// A uniform draw from `0..n` (`0 < n <= u32::MAX`): Lemire's multiply-and-reject on one `u32`, exact
+/// (no modulo bias) and inlined into the planning loop.
+#[inline(always)]
+fn below(rng: &mut ChaCha8Rng, n: u32) -> usize {
+    let mut m = rng.next_u32() as u64 * n as u64;
+    if (m as u32) < n {
+        let threshold = n.wrapping_neg() % n;
+        while (m as u32) < threshold {
+            m = rng.next_u32() as u64 * n as u64;
+        }
+    }
+    (m >> 32) as usize
+}
+
+/// The Q-table (flat, `s * 26 + a`) and each row's maximum, kept exact so `max_a Q(s', a)` and
+/// the greedy choice cost O(1) instead of a 26-wide scan.
+struct QTable {
+    q: Vec<f64>,
+    vmax: Vec<f64>,
+}
+
+impl QTable {
+    /// Eq. 2: `Q(s,a) ← (1-α) Q(s,a) + α (r + γ max_a' Q(s',a'))`. The goal's row is never
+    /// updated (no step starts there), so `vmax[goal]` stays 0: the terminal value.
+    #[inline(always)]
+    fn update(&mut self, env: &Env, sa: usize, alpha: f64, gamma: f64) {
+        self.update_with(env, sa, env.packed[sa], alpha, gamma);
+    }
+
+    /// [`QTable::update`] with the pair's packed environment entry `e` already at hand.
+    #[inline(always)]
+    fn update_with(&mut self, env: &Env, sa: usize, e: u32, alpha: f64, gamma: f64) {
+        let s = sa / NA;
+        let target = env.rewards[(e & 15) as usize] + gamma * self.vmax[(e >> 4) as usize];
+        let old = self.q[sa];
+        let new = (1.0 - alpha) * old + alpha * target;
+        self.q[sa] = new;
+        let m = self.vmax[s];
+        // Branch-free in the common case: which way `new` compares to the row maximum is a coin
+        // flip for the predictor; only a drop of the maximum itself (rare) needs the scan.
+        self.vmax[s] = if new > m { new } else { m };
+        if old == m && new < m {
+            // The maximum may have dropped.
+            self.vmax[s] = self.q[s * NA..s * NA + NA].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        }
+    }
+
+    /// The greedy action at `s`, ties broken uniformly at random (eq. 6).
+    #[inline]
+    fn greedy_random_tie(&self, s: usize, rng: &mut ChaCha8Rng) -> usize {
+        let row = &self.q[s * NA..s * NA + NA];
+        let m = self.vmax[s];
+        let mut ties = [0u8; NA];
+        let mut count = 0;
+        for (a, &v) in row.iter().enumerate() {
+            if v == m {
+                ties[count] = a as u8;
+                count += 1;
+            }
+        }
+        if count == 1 {
+            ties[0] as usize
+        } else {
+            ties[rng.random_range(0..count)] as usize
+        }
+    }
+
+    /// The greedy action at `s`, ties broken by the lowest action index (the roll-out must not
+    /// draw from the training RNG, and must be a function of Q alone).
+    #[inline]
+    fn greedy_first(&self, s: usize) -> usize {
+        let m = self.vmax[s];
+        self.q[s * NA..s * NA + NA].iter().position(|&v| v == m).unwrap_or(0)
+    }
+}
+
+/// How a greedy roll-out ended.
+enum Rollout {
+    /// Reached the goal with this composition (face, edge, space moves).
+    Reached([u32; 3]),
+    /// After `moves` moves it would enter `state` again (`state` is where it stands when the move
+    /// is blocked or leaves the box).
+    Revisits { moves: usize, state: usize },
+}
+
+/// Follows the greedy policy (lowest-index ties) from `start` until the goal or a revisit.
+/// `stamp`/`stamp_id` mark visited states without clearing an array each episode; `states`, when
+/// given, receives the states visited.
+fn rollout(
+    env: &Env,
+    qt: &QTable,
+    start: usize,
+    goal: usize,
+    stamp: &mut [u32],
+    stamp_id: &mut u32,
+    mut states: Option<&mut Vec<usize>>,
+) -> Rollout {
+    *stamp_id = stamp_id.wrapping_add(1);
+    if *stamp_id == 0 {
+        stamp.fill(0);
+        *stamp_id = 1;
+    }
+    let id = *stamp_id;
+    let mut counts = [0u32; 3];
+    let mut s = start;
+    stamp[s] = id;
+    if let Some(v) = states.as_deref_mut() {
+        v.push(s);
+    }
+    for moves in 0.. {
+        let a = qt.greedy_first(s);
+        let t = env.next(s * NA + a);
+        if t != goal && stamp[t] == id {
+            return Rollout::Revisits { moves, state: t };
+        }
+        counts[action_axes(a) - 1] += 1;
+        if let Some(v) = states.as_deref_mut() {
+            v.push(t);
+        }
+        if t == goal {
+            return Rollout::Reached(counts);
+        }
+        stamp[t] = id;
+        s = t;
+    }
+    unreachable!("a roll-out visits each state at most once")
+}
+
+/// Trains and returns the greedy path. `progress` is called every ~1% of the episodes and at the
+/// end.
+///
+/// The algorithm is SPEC §5.2 to the letter: reward eq. 7 (or the `length` variant), update eq. 2
+/// with Q starting at 0, ε = `1 / N^0.1` in episode `N` (eq. 6) with random tie-breaking among
+/// greedy actions, and after every real step `planning_steps` simulated updates on pairs drawn
+/// uniformly from those seen so far (Dyna-Q, §3.2.5). The greedy roll-out after each episode
+/// (ties by lowest action index) gives [`EpisodeStats::greedy_steps`] and the convergence episode;
+/// the convergence criterion is that the roll-out's composition of moves (so its number of moves
+/// and its Euclidean length) no longer changes. With `early_stop` training ends once that has
+/// held for [`EARLY_STOP_WINDOW`] consecutive episodes.
+///
+/// Errors: [`Phase1Error::StartBlocked`], [`Phase1Error::GoalBlocked`], [`Phase1Error::Unreachable`]
+/// (checked by BFS before training), [`Phase1Error::NotConverged`] when the final roll-out does
+/// not reach the goal, [`Phase1Error::InvalidProblem`] for a malformed problem or parameters out
+/// of range (α, γ outside [0, 1]).
+///
+/// When start and goal coincide the path is that one state and no episode runs.
 pub fn train(
-    _problem: &Phase1Problem<'_>,
-    _params: &DynaQParams,
-    _progress: Option<&mut dyn FnMut(Progress)>,
+    problem: &Phase1Problem<'_>,
+    params: &DynaQParams,
+    mut progress: Option<&mut dyn FnMut(Progress)>,
 ) -> Result<DynaQOutcome, Phase1Error> {
-    todo!("train")
+    problem.validate()?;
+    for (name, v) in [("alpha", params.alpha), ("gamma", params.gamma)] {
+        if !(0.0..=1.0).contains(&v) {
+            return Err(Phase1Error::InvalidProblem(format!("{name} must be in [0, 1], got {v}")));
+        }
+    }
+    let lattice = problem.lattice;
+    let n = lattice.len();
+    if n > MAX_STATES {
+        return Err(Phase1Error::InvalidProblem(format!("{n} states are too many for a Q-table")));
+    }
+    let (start, goal) = (problem.start, problem.goal);
+    if start == goal {
+        return Ok(DynaQOutcome {
+            path: LatticePath { states: vec![start], length_m: 0.0 },
+            episodes_run: 0,
+            converged_episode: None,
+            stats: Vec::new(),
+        });
+    }
+    if bfs(problem, Some(goal))[goal] == u32::MAX {
+        return Err(Phase1Error::Unreachable);
+    }
+
+    let env = Env::new(problem, params.reward);
+    let mut qt = QTable { q: vec![0.0; n * NA], vmax: vec![0.0; n] };
+    // The model: which pairs have been seen, and the list to draw from. Sized once, so the
+    // episode loop never allocates.
+    let mut seen = vec![false; n * NA];
+    // Each entry holds the pair and its environment entry (`sa | packed << 32`), so a simulated
+    // update makes one random memory access fewer.
+    let mut model: Vec<u64> = Vec::with_capacity(n * NA);
+    let mut stamp = vec![0u32; n];
+    let mut stamp_id = 0u32;
+    let mut stats = Vec::with_capacity(params.episodes);
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+    let (alpha, gamma) = (params.alpha, params.gamma);
+    let report_every = (params.episodes / 100).max(1);
+
+    // Convergence: the composition of the latest roll-out and the episode it first appeared in an
+    // unbroken run.
+    let mut current: Option<[u32; 3]> = None;
+    let mut since = 0usize;
+
+    for episode in 1..=params.episodes {
+        let epsilon = (episode as f64).powf(-0.1);
+        let mut s = start;
+        let mut steps = 0u32;
+        let mut reached_goal = false;
+        for _ in 0..params.episode_step_limit {
+            let a =
+                if rng.random::<f64>() < epsilon { rng.random_range(0..NA) } else { qt.greedy_random_tie(s, &mut rng) };
+            let sa = s * NA + a;
+            qt.update(&env, sa, alpha, gamma);
+            if !seen[sa] {
+                seen[sa] = true;
+                model.push(sa as u64 | (env.packed[sa] as u64) << 32);
+            }
+            for _ in 0..params.planning_steps {
+                let k = below(&mut rng, model.len() as u32);
+                let m = model[k];
+                qt.update_with(&env, m as u32 as usize, (m >> 32) as u32, alpha, gamma);
+            }
+            steps += 1;
+            s = env.next(sa);
+            if s == goal {
+                reached_goal = true;
+                break;
+            }
+        }
+        let roll = match rollout(&env, &qt, start, goal, &mut stamp, &mut stamp_id, None) {
+            Rollout::Reached(c) => Some(c),
+            Rollout::Revisits { .. } => None,
+        };
+        if roll.is_none() || roll != current {
+            since = episode;
+        }
+        current = roll;
+        let greedy_steps = roll.map(|c| c.iter().sum::<u32>());
+        stats.push(EpisodeStats { steps, reached_goal, greedy_steps });
+        let done = params.early_stop && roll.is_some() && episode + 1 - since >= EARLY_STOP_WINDOW;
+        if let Some(cb) = progress.as_deref_mut() {
+            if episode % report_every == 0 || episode == params.episodes || done {
+                cb(Progress { episode, episodes: params.episodes, greedy_steps });
+            }
+        }
+        if done {
+            break;
+        }
+    }
+
+    let episodes_run = stats.len();
+    if episodes_run == 0 {
+        if let Some(cb) = progress.as_deref_mut() {
+            cb(Progress { episode: 0, episodes: 0, greedy_steps: None });
+        }
+    }
+    let mut states = Vec::new();
+    match rollout(&env, &qt, start, goal, &mut stamp, &mut stamp_id, Some(&mut states)) {
+        Rollout::Reached(_) => Ok(DynaQOutcome {
+            path: LatticePath::from_states(lattice, states),
+            episodes_run,
+            converged_episode: current.map(|_| since),
+            stats,
+        }),
+        Rollout::Revisits { moves, state } => Err(Phase1Error::NotConverged {
+            episodes: episodes_run,
+            detail: if state == *states.last().unwrap_or(&usize::MAX) {
+                format!(
+                    "after {moves} moves the greedy action at {:?} is blocked or leaves the box",
+                    lattice.point(state)
+                )
+            } else {
+                format!("after {moves} moves it would revisit {:?}", lattice.point(state))
+            },
+        }),
+    }
 }
