@@ -5,7 +5,7 @@ use crate::args::CheckArgs;
 use crate::{out, CliResult};
 use rpp_core::planner::{check_scene, Reachability, SceneReport};
 use rpp_core::scene::Scene;
-use serde_json::{json, Value};
+use serde::Serialize;
 use std::process::ExitCode;
 
 /// Runs `rpp check`. A scene that loads is valid (exit 0), whatever its reachability says;
@@ -21,29 +21,56 @@ pub fn run(a: CheckArgs) -> CliResult<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn reach_json(r: &Reachability) -> Value {
-    json!({
-        "position": r.position,
-        "orientations": r.orientations,
-        "feasible_orientations": r.feasible_orientations,
-        "ik_solutions": r.ik_solutions,
-        "within_limits": r.within_limits,
-        "non_singular": r.non_singular,
-        "collision_free": r.collision_free,
-    })
+/// The JSON of `rpp check --json`.
+#[derive(Serialize)]
+struct CheckDoc<'a> {
+    scene: &'a str,
+    valid: bool,
+    lattice_dims: [usize; 3],
+    lattice_states: usize,
+    blocked_by_obstacles: usize,
+    pruned_unreachable: usize,
+    start: ReachDoc,
+    target: ReachDoc,
 }
 
-fn to_json(scene: &Scene, r: &SceneReport) -> Value {
-    json!({
-        "scene": scene.name,
-        "valid": true,
-        "lattice_dims": r.lattice_dims,
-        "lattice_states": r.lattice_states,
-        "blocked_by_obstacles": r.blocked_by_obstacles,
-        "pruned_unreachable": r.pruned_unreachable,
-        "start": reach_json(&r.start),
-        "target": reach_json(&r.target),
-    })
+/// Reachability of one end point.
+#[derive(Serialize)]
+struct ReachDoc {
+    position: [f64; 3],
+    orientations: usize,
+    feasible_orientations: usize,
+    ik_solutions: usize,
+    within_limits: usize,
+    non_singular: usize,
+    collision_free: usize,
+}
+
+impl From<&Reachability> for ReachDoc {
+    fn from(r: &Reachability) -> Self {
+        ReachDoc {
+            position: r.position,
+            orientations: r.orientations,
+            feasible_orientations: r.feasible_orientations,
+            ik_solutions: r.ik_solutions,
+            within_limits: r.within_limits,
+            non_singular: r.non_singular,
+            collision_free: r.collision_free,
+        }
+    }
+}
+
+fn to_json<'a>(scene: &'a Scene, r: &SceneReport) -> CheckDoc<'a> {
+    CheckDoc {
+        scene: &scene.name,
+        valid: true,
+        lattice_dims: r.lattice_dims,
+        lattice_states: r.lattice_states,
+        blocked_by_obstacles: r.blocked_by_obstacles,
+        pruned_unreachable: r.pruned_unreachable,
+        start: (&r.start).into(),
+        target: (&r.target).into(),
+    }
 }
 
 fn reach_text(name: &str, r: &Reachability) -> String {

@@ -5,8 +5,25 @@ use crate::args::CollideArgs;
 use crate::{out, CliResult};
 use rpp_core::collision::CollisionChecker;
 use rpp_core::scene::Scene;
-use serde_json::json;
+use serde::Serialize;
 use std::process::ExitCode;
+
+/// The JSON of `rpp collide --json`.
+#[derive(Serialize)]
+struct CollideDoc {
+    collides: bool,
+    min_clearance_m: Option<f64>,
+    links: Vec<LinkDoc>,
+}
+
+/// One capsule's clearance.
+#[derive(Serialize)]
+struct LinkDoc {
+    link: usize,
+    label: &'static str,
+    clearance_m: Option<f64>,
+    obstacle: Option<usize>,
+}
 
 /// Runs `rpp collide`. A collision is an answer, not a failure: exit 0 either way.
 pub fn run(a: CollideArgs) -> CliResult<ExitCode> {
@@ -25,16 +42,19 @@ pub fn run(a: CollideArgs) -> CliResult<ExitCode> {
     let min = links.iter().map(|l| l.clearance_m).fold(f64::INFINITY, f64::min);
     let finite = |x: f64| if x.is_finite() { Some(x) } else { None };
     if a.json {
-        let doc = json!({
-            "collides": contact.is_some(),
-            "min_clearance_m": finite(min),
-            "links": links.iter().map(|l| json!({
-                "link": l.link,
-                "label": l.label,
-                "clearance_m": finite(l.clearance_m),
-                "obstacle": l.obstacle,
-            })).collect::<Vec<_>>(),
-        });
+        let doc = CollideDoc {
+            collides: contact.is_some(),
+            min_clearance_m: finite(min),
+            links: links
+                .iter()
+                .map(|l| LinkDoc {
+                    link: l.link,
+                    label: l.label,
+                    clearance_m: finite(l.clearance_m),
+                    obstacle: l.obstacle,
+                })
+                .collect(),
+        };
         out(&format!("{}\n", serde_json::to_string_pretty(&doc).expect("JSON value serialises")))?;
         return Ok(ExitCode::SUCCESS);
     }

@@ -6,7 +6,15 @@ use crate::{out, CliResult};
 use rpp_core::plan::clean;
 use rpp_core::pose::pose_to_array_deg;
 use rpp_core::Robot;
+use serde::Serialize;
 use std::process::ExitCode;
+
+/// The JSON of `rpp fk --json`.
+#[derive(Serialize)]
+struct PoseDoc {
+    position: [f64; 3],
+    rpy_deg: [f64; 3],
+}
 
 /// Runs `rpp fk`.
 pub fn run(a: FkArgs) -> CliResult<ExitCode> {
@@ -15,8 +23,8 @@ pub fn run(a: FkArgs) -> CliResult<ExitCode> {
     warn_limits(&robot, &q);
     let p = pose_to_array_deg(&robot.fk(&q)).map(clean);
     if a.json {
-        let doc = serde_json::json!({ "position": &p[..3], "rpy_deg": &p[3..] });
-        out(&format!("{doc}\n"))?;
+        let doc = PoseDoc { position: [p[0], p[1], p[2]], rpy_deg: [p[3], p[4], p[5]] };
+        out(&format!("{}\n", serde_json::to_string(&doc).expect("pose serialises")))?;
     } else {
         out(&format!(
             "position (m)   {}\nrpy (deg)      {}\n",
