@@ -428,7 +428,8 @@ fn ik_filters_limits_and_expands_joint6() {
     // θ6 = 0 exactly (the free value at θ5 = 0) has three equivalents: -2π, 0, 2π.
     let q = [0.3, 0.4, -1.0, 0.6, 0.0, 0.0];
     let lim = r.ik(&r.fk(&q));
-    let sixes: Vec<f64> = lim.iter().filter(|s| s.branch == lim[0].branch).map(|s| s.q[5]).collect();
+    let aligned = lim.iter().find(|s| s.q[4].abs() < 1e-9).expect("the θ5 = 0 branch").branch;
+    let sixes: Vec<f64> = lim.iter().filter(|s| s.branch == aligned).map(|s| s.q[5]).collect();
     assert_eq!(sixes.len(), 3, "{sixes:?}");
     assert!((sixes[0] + 2.0 * PI).abs() < 1e-12 && sixes[1] == 0.0 && (sixes[2] - 2.0 * PI).abs() < 1e-12);
 }

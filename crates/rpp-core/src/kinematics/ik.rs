@@ -209,6 +209,8 @@ pub(crate) struct IkGeom {
     a3: f64,
     b: (f64, f64),
     b_norm: f64,
+    /// `arg b`.
+    gamma: f64,
     /// Sum of |a| and |d|: the length scale of the arm.
     scale: f64,
     /// `(cos, sin)` of the offset of joints 1 and 6 (the value a free angle takes is joint value 0).
@@ -240,7 +242,8 @@ impl IkGeom {
             s34: s3 * s4,
             a3: l[2].a,
             b,
-            b_norm: b.0.hypot(b.1),
+            b_norm: norm2(b.0, b.1),
+            gamma: b.1.atan2(b.0),
             scale,
             o1: (j[0].offset.cos(), j[0].offset.sin()),
             o6: (j[5].offset.cos(), j[5].offset.sin()),
@@ -271,7 +274,7 @@ fn link_trans(l: &LinkConst) -> Vector3<f64> {
 fn angle_diff(u: (f64, f64), v: (f64, f64)) -> (f64, f64) {
     let c = u.0 * v.0 + u.1 * v.1;
     let s = u.1 * v.0 - u.0 * v.1;
-    let h = c.hypot(s);
+    let h = norm2(c, s);
     if h > 0.0 {
         (c / h, s / h)
     } else {
@@ -282,7 +285,24 @@ fn angle_diff(u: (f64, f64), v: (f64, f64)) -> (f64, f64) {
 /// Joint value from `(cos, sin)` of `theta'`, removing the offset and wrapping to (-π, π].
 #[inline(always)]
 fn joint(cs: (f64, f64), offset: f64) -> f64 {
-    wrap_angle(cs.1.atan2(cs.0) - offset)
+    wrap(cs.1.atan2(cs.0) - offset)
+}
+
+/// [`wrap_angle`] with a fast path for values already in (-π, π] (the common case here).
+#[inline(always)]
+fn wrap(x: f64) -> f64 {
+    if x > -PI && x <= PI {
+        x
+    } else {
+        wrap_angle(x)
+    }
+}
+
+/// `sqrt(x² + y²)`; libm's overflow-safe `hypot` is several times slower and the values here are
+/// lengths of a few metres or unit vectors.
+#[inline(always)]
+fn norm2(x: f64, y: f64) -> f64 {
+    (x * x + y * y).sqrt()
 }
 
 /// θ5 from the cosine `c5` (twist form `cos(a5) cos(a6) - sin(a5) sin(a6) cos θ5'`) and the length
@@ -322,32 +342,50 @@ impl IkGeom {
         let sing = h < SINGULAR_TOL * self.scale;
         let root = |hh: f64| {
             let (cc, ss) = (p.x * hh - p.y * c, p.y * hh + p.x * c);
-            let n = cc.hypot(ss);
+            let n = norm2(cc, ss);
             Some((cc / n, ss / n, sing))
         };
         [root(h), root(-h)]
     }
 
-    /// Planar 2R roots: `x = a3 e(θ2') + R(θ2' + β) b`; returns `((cos θ2', sin θ2'), (cos β, sin β), singular)`.
+    /// Planar 2R roots: `x = a3 e(θ2') + R(θ2' + β) b`, `b = |b| e(γ)`.
     #[inline(always)]
-    fn planar(&self, px: f64, py: f64) -> [Option<((f64, f64), (f64, f64), bool)>; 2] {
-        let (bx, by) = self.b;
+    fn planar(&self, px: f64, py: f64) -> [Option<Planar>; 2] {
         let bn = self.b_norm;
-        // |p|² = a3² + |b|² + 2 a3 |b| cos(β + γ), γ = arg b.
+        // |p|² = a3² + |b|² + 2 a3 |b| cos δ with δ = β + γ: |b| (cos δ, sin δ) = (kk, ±h).
         let kk = (px * px + py * py - self.a3 * self.a3 - bn * bn) / (2.0 * self.a3);
         if kk.abs() > bn * (1.0 + CLAMP_TOL) {
             return [None, None];
         }
         let h = ((bn - kk.abs()) * (bn + kk.abs())).max(0.0).sqrt();
         let sing = h < SINGULAR_TOL * bn;
-        let root = |hh: f64| {
-            // (cos δ, sin δ) = (kk, hh) / |b|, β = δ - γ.
-            let (cb, sb) = angle_diff((kk, hh), (bx, by));
-            let v = (self.a3 + bx * cb - by * sb, bx * sb + by * cb);
-            Some((angle_diff((px, py), v), (cb, sb), sing))
+        // The second link then is (kk, ±h) in the frame of the first, so the whole chain points at
+        // (a3 + kk, ±h): θ2' = arg p ∓ arg(a3 + kk, h). Three atan2 serve both roots.
+        let arg_p = py.atan2(px);
+        let delta = h.atan2(kk);
+        let eps = h.atan2(self.a3 + kk);
+        let root = |sign: f64| {
+            let hh = sign * h;
+            Some(Planar {
+                th2: arg_p - sign * eps,
+                beta: sign * delta - self.gamma,
+                cs2: angle_diff((px, py), (self.a3 + kk, hh)),
+                csb: angle_diff((kk, hh), self.b),
+                sing,
+            })
         };
-        [root(h), root(-h)]
+        [root(1.0), root(-1.0)]
     }
+}
+
+/// One root of the planar 2R chain: θ2' and β = s3 θ3' in radians and as `(cos, sin)`.
+#[derive(Clone, Copy)]
+struct Planar {
+    th2: f64,
+    beta: f64,
+    cs2: (f64, f64),
+    csb: (f64, f64),
+    sing: bool,
 }
 
 impl IkGeom {
@@ -369,7 +407,7 @@ impl IkGeom {
         let (cx, cy) = (0.5 * (x0 + x2), 0.5 * (y0 + y2));
         let (ax, ay, bx, by) = (x0 - cx, y0 - cy, x1 - cx, y1 - cy);
         let rho2 = ax * ax + ay * ay;
-        let cn = cx.hypot(cy);
+        let cn = norm2(cx, cy);
         if rho2 < (FREE_TOL * self.scale).powi(2) || cn < FREE_TOL * self.scale {
             return self.o6; // θ6 does not move O4 (or every point of the circle is alike)
         }
@@ -414,11 +452,13 @@ impl Robot {
                 IkFamily::ParallelAxes234 => {
                     let z4 = g.s34 * gm.column(2).into_owned();
                     let n6 = rot.tr_mul(&z4);
-                    let Some((c5, s5)) = wrist_cos_sin(&l[4], &l[5], n6.z, n6.x.hypot(n6.y)) else { continue };
-                    for (wi, s5) in [s5, -s5].into_iter().enumerate() {
+                    let Some((c5, s5)) = wrist_cos_sin(&l[4], &l[5], n6.z, norm2(n6.x, n6.y)) else { continue };
+                    let q1 = joint((c1, s1), l[0].offset);
+                    let t5 = s5.atan2(c5);
+                    for (wi, (s5, t5)) in [(s5, t5), (-s5, -t5)].into_iter().enumerate() {
                         // u = R46ᵀ e_z with θ6' = 0: n6 is u rotated by -θ6'.
                         let u = (l[4].sa * s5, l[5].ca * l[4].sa * c5 + l[5].sa * l[4].ca);
-                        let uxy = u.0.hypot(u.1);
+                        let uxy = norm2(u.0, u.1);
                         let r45 = link_rot(&l[4], c5, s5);
                         let p46 = link_trans(&l[4]) + r45 * link_trans(&l[5]);
                         // O4 in the planar frame for a given (cos θ6', sin θ6').
@@ -440,20 +480,19 @@ impl Robot {
                         // φ = θ2' + s3 θ3' + s34 θ4' from the x axis of frame 4 in the planar frame.
                         let x4 = r04.column(0);
                         let phi = gm.column(1).dot(&x4).atan2(gm.column(0).dot(&x4));
+                        let (q5, q6) = (wrap(t5 - l[4].offset), joint(cs6, l[5].offset));
                         for (ei, pl) in g.planar(px, py).into_iter().enumerate() {
-                            let Some((cs2, csb, sing_e)) = pl else { continue };
-                            let th2 = cs2.1.atan2(cs2.0);
-                            let beta = csb.1.atan2(csb.0);
-                            let th4 = g.s34 * (phi - th2 - beta);
+                            let Some(pl) = pl else { continue };
+                            let th4 = g.s34 * (phi - pl.th2 - pl.beta);
                             let q = [
-                                joint((c1, s1), l[0].offset),
-                                wrap_angle(th2 - l[1].offset),
-                                wrap_angle(g.s3 * beta - l[2].offset),
-                                wrap_angle(th4 - l[3].offset),
-                                joint((c5, s5), l[4].offset),
-                                joint(cs6, l[5].offset),
+                                q1,
+                                wrap(pl.th2 - l[1].offset),
+                                wrap(g.s3 * pl.beta - l[2].offset),
+                                wrap(th4 - l[3].offset),
+                                q5,
+                                q6,
                             ];
-                            let singular = sing_s || sing_e || uxy < SINGULAR_TOL;
+                            let singular = sing_s || pl.sing || uxy < SINGULAR_TOL;
                             let branch = 4 * si + 2 * wi + ei;
                             slots[branch] = Some(IkSolution { q, branch: branch as u8, singular });
                         }
@@ -462,38 +501,35 @@ impl Robot {
                 IkFamily::SphericalWrist => {
                     let d = wp - o2;
                     let (px, py) = (gm.column(0).dot(&d), gm.column(1).dot(&d));
+                    let q1 = joint((c1, s1), l[0].offset);
                     for (ei, pl) in g.planar(px, py).into_iter().enumerate() {
-                        let Some((cs2, csb, sing_e)) = pl else { continue };
-                        let cs3 = (csb.0, g.s3 * csb.1);
+                        let Some(pl) = pl else { continue };
+                        let (cs2, cs3) = (pl.cs2, (pl.csb.0, g.s3 * pl.csb.1));
+                        let (q2, q3) = (wrap(pl.th2 - l[1].offset), wrap(g.s3 * pl.beta - l[2].offset));
                         let r03 = gm * rot_z(cs2) * link_rot(&l[2], cs3.0, cs3.1);
                         // R' = RotX(alpha4)ᵀ R03ᵀ R06 = RotZ(θ4') RotX(a5) RotZ(θ5') RotX(a6) RotZ(θ6').
                         let rp = link_rot(&l[3], 1.0, 0.0).tr_mul(&r03.tr_mul(&rot));
                         let m = rp.column(2);
-                        let Some((c5, s5)) = wrist_cos_sin(&l[4], &l[5], m.z, m.x.hypot(m.y)) else { continue };
-                        for (wi, s5) in [s5, -s5].into_iter().enumerate() {
+                        let Some((c5, s5)) = wrist_cos_sin(&l[4], &l[5], m.z, norm2(m.x, m.y)) else { continue };
+                        let t5 = s5.atan2(c5);
+                        for (wi, (s5, t5)) in [(s5, t5), (-s5, -t5)].into_iter().enumerate() {
                             // v = RotX(a5) RotZ(θ5') RotX(a6) e_z: m is v rotated by θ4'.
                             let v = (l[5].sa * s5, -l[4].ca * l[5].sa * c5 - l[4].sa * l[5].ca);
-                            let vxy = v.0.hypot(v.1);
+                            let vxy = norm2(v.0, v.1);
                             let r5 = link_rot(&l[4], c5, s5);
-                            let (cs4, cs6) = if vxy < FREE_TOL {
+                            let (t4, t6) = if vxy < FREE_TOL {
                                 // Wrist aligned: θ6 = 0, θ4 takes the whole rotation about z4.
                                 let x = rp * (r5 * link_rot(&l[5], g.o6.0, g.o6.1)).transpose();
-                                (angle_diff((x[(0, 0)], x[(1, 0)]), (1.0, 0.0)), g.o6)
+                                (x[(1, 0)].atan2(x[(0, 0)]), l[5].offset)
                             } else {
                                 let cs4 = angle_diff((m.x, m.y), v);
                                 // θ6 from the whole rotation, so a rounding slip of θ4 is not passed on.
                                 let y = (rot_z(cs4) * r5 * link_rot(&l[5], 1.0, 0.0)).tr_mul(&rp);
-                                (cs4, angle_diff((y[(0, 0)], y[(1, 0)]), (1.0, 0.0)))
+                                (cs4.1.atan2(cs4.0), y[(1, 0)].atan2(y[(0, 0)]))
                             };
-                            let q = [
-                                joint((c1, s1), l[0].offset),
-                                joint(cs2, l[1].offset),
-                                joint(cs3, l[2].offset),
-                                joint(cs4, l[3].offset),
-                                joint((c5, s5), l[4].offset),
-                                joint(cs6, l[5].offset),
-                            ];
-                            let singular = sing_s || sing_e || vxy < SINGULAR_TOL;
+                            let q =
+                                [q1, q2, q3, wrap(t4 - l[3].offset), wrap(t5 - l[4].offset), wrap(t6 - l[5].offset)];
+                            let singular = sing_s || pl.sing || vxy < SINGULAR_TOL;
                             let branch = 4 * si + 2 * wi + ei;
                             slots[branch] = Some(IkSolution { q, branch: branch as u8, singular });
                         }
