@@ -237,6 +237,12 @@ fn plan_json_on_stdout_and_quiet() {
     assert_eq!(v["status"], "ok");
     assert_eq!(v["planner"]["seed"], 7);
     assert!(stderr(&o).is_empty(), "quiet: {}", stderr(&o));
+    // Not quiet: with --json the summary moves to stderr; stderr is no terminal here, so no bar.
+    let o = rpp(&["plan", &scene("exp1.toml"), "--search", "astar", "--json"]);
+    assert_eq!(json(&o)["status"], "ok");
+    let e = stderr(&o);
+    assert!(e.contains("path length"), "{e}");
+    assert!(!e.contains('\r') && !e.contains('\u{1b}'), "no progress bar off a terminal: {e:?}");
 }
 
 #[test]

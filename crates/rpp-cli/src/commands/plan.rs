@@ -3,7 +3,7 @@
 use super::{num, nums, q_rad};
 use crate::args::PlanArgs;
 use crate::{err_out, out, CliError, CliResult};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rpp_core::plan::Plan;
 use rpp_core::planner::{plan_with, PlanOptions, PlanProgress};
 use rpp_core::scene::Scene;
@@ -74,9 +74,11 @@ fn run_planner(scene: &Scene, threads: Option<usize>, show_progress: bool) -> Re
     let result = {
         let mut report = |p: PlanProgress| {
             let b = bar.get_or_insert_with(|| {
-                let b = ProgressBar::new(p.episodes as u64);
+                // Configured while hidden, so the first frame already has its prefix.
+                let b = ProgressBar::with_draw_target(Some(p.episodes as u64), ProgressDrawTarget::hidden());
                 b.set_style(
-                    ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} episodes {msg} ({elapsed})")
+                    // Short enough for an 80-column terminal.
+                    ProgressStyle::with_template("{prefix} [{bar:24}] {pos}/{len} episodes{msg} {elapsed}")
                         .expect("template is valid")
                         .progress_chars("=> "),
                 );
@@ -87,11 +89,12 @@ fn run_planner(scene: &Scene, threads: Option<usize>, show_progress: bool) -> Re
                 b.set_length(p.episodes as u64);
                 b.reset();
                 b.set_prefix(if p.run == 0 { "Phase 1".to_string() } else { format!("Phase 1, rerun {}", p.run) });
+                b.set_draw_target(ProgressDrawTarget::stderr());
             }
             b.set_position(p.episode as u64);
             b.set_message(match p.greedy_steps {
-                Some(s) => format!("· greedy path {s} moves"),
-                None => "· greedy path not yet at the goal".to_string(),
+                Some(s) => format!(", greedy path {s} moves"),
+                None => String::new(),
             });
         };
         plan_with(scene, PlanOptions { threads, progress: Some(&mut report) })
