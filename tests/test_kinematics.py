@@ -147,5 +147,8 @@ def test_bad_dh_tables() -> None:
         rpp.Robot.from_dh([{"alpha_deg": 0, "a": 0, "d": 0, "min_deg": -1, "max_deg": 1, "twist": 0}] * 6)
     with pytest.raises(ValueError, match="min"):
         rpp.Robot.from_dh([(0, 0, 0, 0, 180, -180)] * 6)
+    # Axes 1 and 2 parallel: no closed-form family applies; the error says why (never a panic).
+    with pytest.raises(rpp.RppError, match="unsupported robot"):
+        rpp.Robot.from_dh([(0, 0, 0, 0, -180, 180)] * 6)
     with pytest.raises(rpp.RppError, match="unknown robot preset"):
         rpp.Robot.preset("nope")
