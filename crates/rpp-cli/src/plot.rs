@@ -43,7 +43,8 @@ pub fn write_all(dir: &Path, scene: &Scene, plan: &Plan) -> CliResult<Vec<PathBu
         scene.planner.safety_factor,
     )?;
     let data = PlotData::new(scene, plan, &checker);
-    let figures: [(&str, (u32, u32), fn(&Area, &PlotData) -> DrawResult); 4] = [
+    type Figure = fn(&Area, &PlotData) -> DrawResult;
+    let figures: [(&str, (u32, u32), Figure); 4] = [
         ("learning.svg", (960, 560), learning),
         ("path3d.svg", (900, 800), path3d),
         ("joints.svg", (960, 560), joints),
@@ -452,8 +453,8 @@ fn joints(root: &Area, d: &PlotData) -> DrawResult {
         chart.draw_series([Text::new(format!("{}", k + 1), (*x, hi + pad * 0.95), node_font.clone())])?;
     }
     let mut entries = Vec::new();
-    for j in 0..6 {
-        let style = ShapeStyle::from(&JOINT_COLOURS[j]).stroke_width(2);
+    for (j, colour) in JOINT_COLOURS.iter().enumerate() {
+        let style = ShapeStyle::from(colour).stroke_width(2);
         chart.draw_series(LineSeries::new(xs.iter().zip(traj).map(|(x, t)| (*x, t.joints_deg[j])), style))?;
         entries.push((format!("joint {} (range {:.1}°)", j + 1, d.plan.metrics.joint_range_deg[j]), style));
     }

@@ -143,16 +143,11 @@ fn summary(scene: &Scene, plan: &Plan) -> String {
     );
     t.push_str(&format!("{:>4}  {:<22}  {:<22}  {}\n", "node", "position (m)", "RPY (deg)", "joints (deg)"));
     for (i, n) in plan.nodes.iter().enumerate() {
-        t.push_str(&format!(
-            "{:>4}  {:<22}  {:<22}  {}\n",
-            i + 1,
-            format!("[{}]", nums(&n.position, 2, ", ")),
-            format!("[{}]", nums(&n.rpy_deg, 1, ", ")),
-            format!("[{}]", nums(&n.joints_deg, 1, ", "))
-        ));
+        let (pos, rpy, q) = (nums(&n.position, 2, ", "), nums(&n.rpy_deg, 1, ", "), nums(&n.joints_deg, 1, ", "));
+        t.push_str(&format!("{:>4}  {:<22}  {:<22}  [{q}]\n", i + 1, format!("[{pos}]"), format!("[{rpy}]")));
     }
     let p1 = &m.phase1;
-    t.push_str("\n");
+    t.push('\n');
     let row = |k: &str, v: String| format!("{k:<26}{v}\n");
     t.push_str(&row(
         "path length",
