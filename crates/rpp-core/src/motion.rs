@@ -168,14 +168,15 @@ pub fn interpolate_pose(from: &Isometry3<f64>, to: &Isometry3<f64>, s: f64) -> I
     Isometry3::from_parts(Translation3::from(p), rot)
 }
 
-/// `ceil(x)` intervals, at least 1 and at most [`MAX_INTERVALS`] (NaN: 1).
+/// `ceil(x)` intervals, at least 1 and at most [`MAX_INTERVALS`] (NaN: 1). A ratio within 1e-9 above an
+/// integer counts as that integer, so that 0.3 m at 0.1 m (`3.0000000000000004`) is 3 intervals, not 4.
 fn intervals(x: f64) -> usize {
     if x.is_nan() || x <= 1.0 {
         1
     } else if x >= MAX_INTERVALS as f64 {
         MAX_INTERVALS
     } else {
-        x.ceil() as usize
+        (x - 1e-9).ceil() as usize
     }
 }
 
@@ -354,6 +355,7 @@ mod tests {
         assert_eq!(intervals(0.0), 1);
         assert_eq!(intervals(10.0), 10);
         assert_eq!(intervals(10.000001), 11);
+        assert_eq!(intervals(0.30000000000000004 / 0.1), 3);
         assert_eq!(intervals(f64::NAN), 1);
         assert_eq!(intervals(f64::INFINITY), MAX_INTERVALS);
     }
