@@ -553,7 +553,9 @@ impl CollisionChecker {
                 let d2 = ex * ex + ey * ey + ez * ez;
                 let thr = s.radius + b.r[l];
                 // `!(d2 > thr²)`: touching exactly counts (SPEC §4), and NaN counts as touching.
-                mask |= (!(d2 > thr * thr) as u32) << l;
+                #[allow(clippy::neg_cmp_op_on_partial_ord)]
+                let touching = !(d2 > thr * thr);
+                mask |= (touching as u32) << l;
             }
             mask &= b.valid;
             if mask != 0 {
@@ -600,11 +602,13 @@ impl CollisionChecker {
 /// two-part constant of fdlibm (`PIO2_HI` has 33 significant bits, so `n * PIO2_HI` is exact for the
 /// small `n` of joint angles), then fdlibm's minimax kernels on [-π/4, π/4]. Outside ±2^20 (never a
 /// joint angle) and for non-finite input it defers to the standard library.
+// The fdlibm constants are kept digit for digit as published.
+#[allow(clippy::excessive_precision)]
 #[inline]
 fn fast_sin_cos(x: f64) -> (f64, f64) {
     const PIO2_HI: f64 = 1.570_796_326_734_125_614_17e+00;
     const PIO2_LO: f64 = 6.077_100_506_506_192_249_32e-11;
-    const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-01;
+    const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
     const S1: f64 = -1.666_666_666_666_663_243_48e-01;
     const S2: f64 = 8.333_333_333_322_489_461_24e-03;
     const S3: f64 = -1.984_126_982_985_794_931_34e-04;
@@ -617,7 +621,7 @@ fn fast_sin_cos(x: f64) -> (f64, f64) {
     const C4: f64 = -2.755_731_435_139_066_330_35e-07;
     const C5: f64 = 2.087_572_321_298_174_827_90e-09;
     const C6: f64 = -1.135_964_755_778_819_482_65e-11;
-    if !(x.abs() < 1_048_576.0) {
+    if x.is_nan() || x.abs() >= 1_048_576.0 {
         return x.sin_cos();
     }
     // Round to nearest by the 1.5 * 2^52 trick: `f64::round` is a libm call on baseline x86-64.

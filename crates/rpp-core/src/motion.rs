@@ -118,8 +118,9 @@ pub fn check_configuration(checker: &CollisionChecker, q: &[f64; 6], eps: f64) -
     } {
         return Err(Rejection::Limits { joint: j as u8 + 1 });
     }
-    // `!(x > eps)` so that a NaN determinant is singular, not valid.
-    if !(robot.jacobian_det(q).abs() > eps) {
+    // A NaN determinant is singular, not valid.
+    let det = robot.jacobian_det(q).abs();
+    if det.is_nan() || det <= eps {
         return Err(Rejection::Singular);
     }
     match checker.first_contact(q) {
@@ -195,7 +196,7 @@ pub fn continue_branch(checker: &CollisionChecker, pose: &Isometry3<f64>, prev: 
         let d: [f64; 6] = std::array::from_fn(|i| wrap_angle(s.q[i] - prev[i]));
         let worst = d.iter().map(|x| x.abs()).fold(0.0, f64::max);
         let sum: f64 = d.iter().map(|x| x.abs()).sum();
-        if best.as_ref().is_none_or(|b| worst < b.1 || (worst == b.1 && sum < b.2)) {
+        if best.as_ref().map_or(true, |b| worst < b.1 || (worst == b.1 && sum < b.2)) {
             best = Some((std::array::from_fn(|i| prev[i] + d[i]), worst, sum));
         }
     }
