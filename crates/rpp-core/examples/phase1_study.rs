@@ -5,7 +5,7 @@
 
 use rpp_core::lattice::Lattice;
 use rpp_core::search::astar::{astar, min_steps};
-use rpp_core::search::dyna_q::{train, DynaQOutcome, DynaQParams, Reward};
+use rpp_core::search::dyna_q::{train, DynaQOutcome, DynaQParams, Reward, EARLY_STOP_WINDOW};
 use rpp_core::search::{Phase1Error, Phase1Problem};
 use std::time::Instant;
 
@@ -124,18 +124,20 @@ fn main() {
             );
         }
         // Early stop: does stopping after the window give the full run's path?
-        let (mut same, mut eps) = (0, Vec::new());
+        let (mut same, mut same_moves, mut eps) = (0, 0, Vec::new());
         for seed in 1..=seeds {
             let full = train(&p, &DynaQParams { seed, ..DynaQParams::default() }, None).ok();
             let es = train(&p, &DynaQParams { seed, early_stop: true, ..DynaQParams::default() }, None).ok();
             if let (Some(f), Some(e)) = (&full, &es) {
                 same += ((f.path.length_m - e.path.length_m).abs() < 1e-9 && f.path.states.len() == e.path.states.len())
                     as usize;
+                same_moves += (f.path.states.len() == e.path.states.len()) as usize;
                 eps.push(e.episodes_run as f64);
             }
         }
         println!(
-            "set {set}: early_stop (paper, N_d 80): same length as the full run in {same}/{seeds}, episodes run {}\n",
+            "set {set}: early_stop (paper, N_d 80, window {EARLY_STOP_WINDOW}): same moves as the full 10^4-episode run in \
+             {same_moves}/{seeds}, same length in {same}/{seeds}, episodes run {}\n",
             mean_median(&mut eps)
         );
     }

@@ -92,8 +92,10 @@ pub struct DynaQOutcome {
 
 /// With `early_stop`, training stops once the greedy roll-out has reached the goal with the same
 /// composition of moves (hence the same number of moves and the same Euclidean length) after this
-/// many consecutive episodes. `converged_episode` is then the first episode of that run.
-pub const EARLY_STOP_WINDOW: usize = 500;
+/// many consecutive episodes. `converged_episode` is then the first episode of that run. (On the
+/// paper's two scenes, 20 seeds each, a window of 500 stopped 2 of 40 runs on a path with more
+/// than the fewest moves; 1000 stopped none, after ~1300 episodes with the paper reward.)
+pub const EARLY_STOP_WINDOW: usize = 1000;
 
 /// Number of actions.
 const NA: usize = ACTIONS.len();
@@ -184,18 +186,23 @@ impl Env {
     }
 }
 
-/// A uniform draw from `0..n` (`0 < n <= u32::MAX`): Lemire's multiply-and-reject on one `u32`, exact
-/// (no modulo bias) and inlined into the planning loop.
+/// Uniform draws from `0..n` (`0 < n <= u32::MAX`) for a whole planning batch: `words` is filled
+/// from the RNG in one call (cheaper per word than word-by-word, and it leaves the update loop free
+/// of RNG calls), then each word becomes an index by Lemire's multiply-and-reject, which is exact
+/// (no modulo bias); a rejected word (probability below `n / 2^32`) is redrawn word by word.
 #[inline(always)]
-fn below(rng: &mut ChaCha8Rng, n: u32) -> usize {
-    let mut m = rng.next_u32() as u64 * n as u64;
-    if (m as u32) < n {
-        let threshold = n.wrapping_neg() % n;
-        while (m as u32) < threshold {
-            m = rng.next_u32() as u64 * n as u64;
+fn draw_indices(rng: &mut ChaCha8Rng, n: u32, words: &mut [u32]) {
+    rng.fill(words);
+    for w in words.iter_mut() {
+        let mut m = *w as u64 * n as u64;
+        if (m as u32) < n {
+            let threshold = n.wrapping_neg() % n;
+            while (m as u32) < threshold {
+                m = rng.next_u32() as u64 * n as u64;
+            }
         }
+        *w = (m >> 32) as u32;
     }
-    (m >> 32) as usize
 }
 
 /// The Q-table (flat, `s * 26 + a`) and each row's maximum, kept exact so `max_a Q(s', a)` and
@@ -367,9 +374,13 @@ pub fn train(
     // Each entry holds the pair and its environment entry (`sa | packed << 32`), so a simulated
     // update makes one random memory access fewer.
     let mut model: Vec<u64> = Vec::with_capacity(n * NA);
+    // Planning draws are made in batches of at most this many words.
+    const BATCH: usize = 256;
+    let mut draws = vec![0u32; params.planning_steps.min(BATCH)];
     let mut stamp = vec![0u32; n];
     let mut stamp_id = 0u32;
-    let mut stats = Vec::with_capacity(params.episodes);
+    // (Capped so an absurd episode count cannot abort on allocation before the first episode.)
+    let mut stats = Vec::with_capacity(params.episodes.min(1 << 20));
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     let (alpha, gamma) = (params.alpha, params.gamma);
     let report_every = (params.episodes / 100).max(1);
@@ -393,10 +404,15 @@ pub fn train(
                 seen[sa] = true;
                 model.push(sa as u64 | (env.packed[sa] as u64) << 32);
             }
-            for _ in 0..params.planning_steps {
-                let k = below(&mut rng, model.len() as u32);
-                let m = model[k];
-                qt.update_with(&env, m as u32 as usize, (m >> 32) as u32, alpha, gamma);
+            let mut left = params.planning_steps;
+            while left > 0 {
+                let batch = &mut draws[..left.min(BATCH)];
+                left -= batch.len();
+                draw_indices(&mut rng, model.len() as u32, batch);
+                for &k in batch.iter() {
+                    let m = model[k as usize];
+                    qt.update_with(&env, m as u32 as usize, (m >> 32) as u32, alpha, gamma);
+                }
             }
             steps += 1;
             s = env.next(sa);
