@@ -536,3 +536,30 @@ fn no_solution_is_missed_numerical_cross_check() {
         eprintln!("{}: solution counts {counts:?}", r.name());
     }
 }
+
+/// CPU-time probe for a loaded machine: `RPP_KIN_TIMING=1 cargo test -p rpp-core --test kinematics
+/// timing_probe -- --ignored --nocapture` under `time` (user time / calls). Not a correctness test.
+#[test]
+#[ignore]
+fn timing_probe() {
+    let n: usize = std::env::var("RPP_KIN_CALLS").ok().and_then(|v| v.parse().ok()).unwrap_or(2_000_000);
+    let which = std::env::var("RPP_KIN_WHAT").unwrap_or_else(|_| "ik:paper-6dof".into());
+    let (what, name) = which.split_once(':').unwrap();
+    let r = Robot::preset(name).unwrap();
+    let qs = [
+        [0.3, 0.4, -1.0, 0.6, 0.9, -0.5],
+        [-1.0, 0.9, 1.2, -0.4, -1.7, 2.0],
+        [2.0, -0.5, 0.8, 1.5, 0.6, 0.3],
+        [0.1, -0.2, 0.5, -2.0, 1.2, -1.0],
+    ];
+    let poses = qs.map(|q| r.fk(&q));
+    let mut acc = 0.0;
+    for i in 0..n {
+        if what == "ik" {
+            acc += std::hint::black_box(r.ik_raw(std::hint::black_box(&poses[i & 3]))).len() as f64;
+        } else {
+            acc += std::hint::black_box(r.fk(std::hint::black_box(&qs[i & 3]))).translation.x;
+        }
+    }
+    eprintln!("{which}: {n} calls, acc {acc}");
+}

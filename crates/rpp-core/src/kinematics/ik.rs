@@ -200,6 +200,7 @@ pub(crate) struct IkGeom {
     /// Inverse of `RotX(alpha1) TransX(a1) TransZ(d1)`: poses are first expressed in the frame that
     /// joint 1 rotates about its own z.
     pre_inv: Isometry3<f64>,
+    pre_is_identity: bool,
     /// `n · (P - O1)` (the module docs' `K`).
     k: f64,
     /// `cos alpha` of joint 3 and 4 rounded to ±1 (parallel family), and their product.
@@ -237,6 +238,7 @@ impl IkGeom {
         IkGeom {
             family,
             pre_inv: pre.inverse(),
+            pre_is_identity: pre == Isometry3::identity(),
             k,
             s3,
             s34: s3 * s4,
@@ -437,7 +439,14 @@ impl Robot {
             return out;
         }
         // Flange pose, in the frame joint 1 rotates in: T' = RotZ(θ1') T16 (module docs).
-        let t = g.pre_inv * pose * self.tool().inverse();
+        // (Identity pre-transform and tool are the common case: skip the products.)
+        let mut t = *pose;
+        if !g.pre_is_identity {
+            t = g.pre_inv * t;
+        }
+        if *self.tool() != Isometry3::identity() {
+            t *= self.tool().inverse();
+        }
         let rot = t.rotation.to_rotation_matrix().into_inner();
         let z6 = rot.column(2).into_owned();
         let wp = t.translation.vector - l[5].d * z6;
