@@ -86,6 +86,8 @@ fn round_trip(r: &Robot, q: &[f64; 6]) -> Result<usize, TestCaseError> {
     let near_singular = r.manipulability(q) / scale(r).powi(3) < 1e-7;
     if !near_singular {
         prop_assert!(best < 1e-6, "q = {q:?} not recovered (closest {best:e}), det J = {}", r.jacobian_det(q));
+    }
+    if !near_singular && r.within_limits(q) {
         let limited = r.ik(&pose);
         let exact = limited
             .iter()
@@ -169,6 +171,19 @@ proptest! {
         ];
         let r = Robot::new("sw-signs", j, 0.05, [1.0; 6]).unwrap().with_tool(tool).unwrap();
         prop_assert_eq!(r.family(), IkFamily::SphericalWrist);
+        round_trip(&r, &q)?;
+        // Oblique wrist twists (60°, -75°): the θ5 law without the ±90° shortcuts.
+        let mut jo = j;
+        jo[4].alpha = 60f64.to_radians();
+        jo[5].alpha = -75f64.to_radians();
+        let r = Robot::new("sw-oblique", jo, 0.05, [1.0; 6]).unwrap();
+        prop_assert_eq!(r.family(), IkFamily::SphericalWrist);
+        round_trip(&r, &q)?;
+        let mut jo = *paper_6dof().joints();
+        jo[4].alpha = 70f64.to_radians();
+        jo[5].alpha = 120f64.to_radians();
+        let r = Robot::new("ur-oblique", jo, 0.05, [1.0; 6]).unwrap();
+        prop_assert_eq!(r.family(), IkFamily::ParallelAxes234);
         round_trip(&r, &q)?;
     }
 

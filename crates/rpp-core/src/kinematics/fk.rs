@@ -88,7 +88,12 @@ impl Robot {
             pos += rot * t;
             rot *= r;
         }
-        Isometry3::from_parts(Translation3::from(pos), rot) * self.tool()
+        let flange = Isometry3::from_parts(Translation3::from(pos), rot);
+        if *self.tool() == Isometry3::identity() {
+            flange
+        } else {
+            flange * self.tool()
+        }
     }
 }
 

@@ -201,6 +201,8 @@ pub(crate) struct IkGeom {
     /// joint 1 rotates about its own z.
     pre_inv: Isometry3<f64>,
     pre_is_identity: bool,
+    /// Twists of joints 5 and 6 are both ±90° (the usual wrist), which pairs the two wrist branches.
+    right_twists: bool,
     /// `n · (P - O1)` (the module docs' `K`).
     k: f64,
     /// `cos alpha` of joint 3 and 4 rounded to ±1 (parallel family), and their product.
@@ -239,6 +241,7 @@ impl IkGeom {
             family,
             pre_inv: pre.inverse(),
             pre_is_identity: pre == Isometry3::identity(),
+            right_twists: l[4].ca.abs() < STRUCT_TOL && l[5].ca.abs() < STRUCT_TOL,
             k,
             s3,
             s34: s3 * s4,
@@ -521,12 +524,17 @@ impl Robot {
                         let m = rp.column(2);
                         let Some((c5, s5)) = wrist_cos_sin(&l[4], &l[5], m.z, norm2(m.x, m.y)) else { continue };
                         let t5 = s5.atan2(c5);
+                        let mut first: Option<(f64, f64)> = None;
                         for (wi, (s5, t5)) in [(s5, t5), (-s5, -t5)].into_iter().enumerate() {
                             // v = RotX(a5) RotZ(θ5') RotX(a6) e_z: m is v rotated by θ4'.
                             let v = (l[5].sa * s5, -l[4].ca * l[5].sa * c5 - l[4].sa * l[5].ca);
                             let vxy = norm2(v.0, v.1);
                             let r5 = link_rot(&l[4], c5, s5);
-                            let (t4, t6) = if vxy < FREE_TOL {
+                            let (t4, t6) = if let (1, true, Some((a, b))) = (wi, g.right_twists, first) {
+                                // With ±90° twists the second wrist is (θ4 + π, -θ5, θ6 + π): RotZ(π) RotX(±90°)
+                                // RotZ(-θ5) RotX(±90°) RotZ(π) = RotX(±90°) RotZ(θ5) RotX(±90°).
+                                (a + PI, b + PI)
+                            } else if vxy < FREE_TOL {
                                 // Wrist aligned: θ6 = 0, θ4 takes the whole rotation about z4.
                                 let x = rp * (r5 * link_rot(&l[5], g.o6.0, g.o6.1)).transpose();
                                 (x[(1, 0)].atan2(x[(0, 0)]), l[5].offset)
@@ -536,6 +544,9 @@ impl Robot {
                                 let y = (rot_z(cs4) * r5 * link_rot(&l[5], 1.0, 0.0)).tr_mul(&rp);
                                 (cs4.1.atan2(cs4.0), y[(1, 0)].atan2(y[(0, 0)]))
                             };
+                            if vxy >= FREE_TOL {
+                                first = Some((t4, t6));
+                            }
                             let q =
                                 [q1, q2, q3, wrap(t4 - l[3].offset), wrap(t5 - l[4].offset), wrap(t6 - l[5].offset)];
                             let singular = sing_s || pl.sing || vxy < SINGULAR_TOL;
