@@ -86,7 +86,7 @@ impl Lattice {
             }
             // Largest i with lo + step * i <= hi + slack.
             let last = ((hi - lo + BOX_SLACK) / step).floor();
-            if !(last < MAX_POINTS_PER_AXIS) {
+            if last >= MAX_POINTS_PER_AXIS {
                 return Err(RppError::InvalidInput(format!(
                     "lattice of step {step} over [{lo}, {hi}] has too many points on axis {axis}"
                 )));

@@ -150,7 +150,7 @@ fn lattice_points_indices_and_neighbours() {
     assert_eq!(l.len(), 1331);
     // Index formula i + nx (j + ny k).
     let s = l.index_of([-4.0, -5.0, -3.0]).unwrap();
-    assert_eq!(s, 1 + 11 * (0 + 11 * 2));
+    assert_eq!(s, 1 + 11 * 11 * 2); // i = 1, j = 0, k = 2
     assert_eq!(l.point(s), [-4.0, -5.0, -3.0]);
     // Off-lattice, outside, non-finite.
     assert_eq!(l.index_of([0.5, 0.0, 0.0]), None);

@@ -125,16 +125,20 @@ pub(crate) fn bfs(problem: &Phase1Problem<'_>, stop: Option<usize>) -> Vec<u32> 
     let mut dist = vec![u32::MAX; lattice.len()];
     let mut queue = VecDeque::new();
     dist[problem.start] = 0;
+    if Some(problem.start) == stop {
+        return dist;
+    }
     queue.push_back(problem.start);
     while let Some(s) = queue.pop_front() {
-        if Some(s) == stop {
-            break;
-        }
         let cs = lattice.coords(s);
         for a in 0..ACTIONS.len() {
             if let Some(t) = step(lattice, cs, a) {
                 if !problem.blocked[t] && dist[t] == u32::MAX {
                     dist[t] = dist[s] + 1;
+                    // BFS labels are final when set: the goal can stop the search here.
+                    if Some(t) == stop {
+                        return dist;
+                    }
                     queue.push_back(t);
                 }
             }

@@ -444,8 +444,9 @@ pub fn train(
 
     let episodes_run = stats.len();
     if episodes_run == 0 {
-        if let Some(cb) = progress.as_deref_mut() {
-            cb(Progress { episode: 0, episodes: 0, greedy_steps: None });
+        // No episode ran, so the loop made no report; the end still gets one.
+        if let Some(cb) = progress {
+            cb(Progress { episode: 0, episodes: params.episodes, greedy_steps: None });
         }
     }
     let mut states = Vec::new();
