@@ -467,6 +467,7 @@ impl Robot {
                     let Some((c5, s5)) = wrist_cos_sin(&l[4], &l[5], n6.z, norm2(n6.x, n6.y)) else { continue };
                     let q1 = joint((c1, s1), l[0].offset);
                     let t5 = s5.atan2(c5);
+                    let mut first6: Option<f64> = None;
                     for (wi, (s5, t5)) in [(s5, t5), (-s5, -t5)].into_iter().enumerate() {
                         // u = R46ᵀ e_z with θ6' = 0: n6 is u rotated by -θ6'.
                         let u = (l[4].sa * s5, l[5].ca * l[4].sa * c5 + l[5].sa * l[4].ca);
@@ -492,7 +493,15 @@ impl Robot {
                         // φ = θ2' + s3 θ3' + s34 θ4' from the x axis of frame 4 in the planar frame.
                         let x4 = r04.column(0);
                         let phi = gm.column(1).dot(&x4).atan2(gm.column(0).dot(&x4));
-                        let (q5, q6) = (wrap(t5 - l[4].offset), joint(cs6, l[5].offset));
+                        // With ±90° twists u flips with sin θ5', so the second wrist has θ6' + π: one atan2 less.
+                        let t6 = match (wi, g.right_twists && uxy >= FREE_TOL, first6) {
+                            (1, true, Some(t)) => t + PI,
+                            _ => cs6.1.atan2(cs6.0),
+                        };
+                        if uxy >= FREE_TOL {
+                            first6 = Some(t6);
+                        }
+                        let (q5, q6) = (wrap(t5 - l[4].offset), wrap(t6 - l[5].offset));
                         for (ei, pl) in g.planar(px, py).into_iter().enumerate() {
                             let Some(pl) = pl else { continue };
                             let th4 = g.s34 * (phi - pl.th2 - pl.beta);
