@@ -33,6 +33,9 @@ pub enum Command {
     Plan(PlanArgs),
     /// Validates a scene and reports the lattice and the reachability of start and target, without planning.
     Check(CheckArgs),
+    /// Plans the paper's four experiments (scenes fp, exp1, exp2, exp3) and prints them beside the
+    /// paper's Table 2 and §4.3 figures.
+    Paper(PaperArgs),
 }
 
 /// `rpp fk`.
@@ -143,6 +146,23 @@ pub struct CheckArgs {
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `rpp paper`.
+#[derive(Debug, Args)]
+pub struct PaperArgs {
+    /// Directory holding fp.toml, exp1.toml, exp2.toml and exp3.toml.
+    #[arg(long, value_name = "DIR", default_value = "scenes")]
+    pub scenes: PathBuf,
+    /// Override the scenes' RNG seed.
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Override the scenes' Phase-1 search (the paper's is dyna-q).
+    #[arg(long, value_enum, value_name = "SEARCH")]
+    pub search: Option<SearchArg>,
+    /// Worker threads (default: one per core). The plans do not depend on it.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
 }
 
 /// Parses exactly `N` comma-separated finite numbers; the message names what is wrong.

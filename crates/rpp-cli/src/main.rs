@@ -101,6 +101,7 @@ fn run(cli: args::Cli) -> CliResult<ExitCode> {
         args::Command::Collide(a) => commands::collide::run(a),
         args::Command::Plan(a) => commands::plan::run(a),
         args::Command::Check(a) => commands::check::run(a),
+        args::Command::Paper(a) => commands::paper::run(a),
     }
 }
 

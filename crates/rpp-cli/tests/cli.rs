@@ -364,3 +364,23 @@ fn a_closed_pipe_is_not_an_error() {
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
 }
+
+#[test]
+fn paper_command_prints_all_four_experiments_beside_the_paper() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").display().to_string();
+    let o = rpp(&["paper", "--scenes", &dir, "--search", "astar"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let text = stdout(&o);
+    for col in ["FP (fp)", "RPP 1 (exp1)", "RPP 2 (exp2)", "RPP 3 (exp3)"] {
+        assert!(text.contains(col), "{col} missing:\n{text}");
+    }
+    // The paper's printed lengths and exp3's mean range appear in the paper columns.
+    for fig in ["11.08", "10.45", "10.76", "132.8", "97.5"] {
+        assert!(text.contains(fig), "{fig} missing:\n{text}");
+    }
+    // Every rpp column planned (no "failed" cell).
+    assert!(!text.contains("failed"), "{text}");
+    let o = rpp(&["paper", "--scenes", "no/such/dir"]);
+    assert_eq!(code(&o), 2);
+    assert!(stderr(&o).contains("fp.toml"), "{}", stderr(&o));
+}

@@ -10,7 +10,9 @@ pub struct PaperResult {
     pub column: &'static str,
     /// Node positions P(1)…P(8), start first, metres.
     pub positions: &'static [[f64; 3]],
-    /// RPY(1)…RPY(8) as printed (RPY(1) belongs to the target in the RPP columns), degrees.
+    /// RPY(1)…RPY(8) as printed, degrees. In the RPP columns the list runs in planning order
+    /// (RPY(1) is the target's given orientation) while `positions` run start first; see
+    /// [`PaperResult::rpy_at_node`].
     pub rpy_deg: &'static [[f64; 3]],
     /// Path length, metres.
     pub length_m: f64,
@@ -20,8 +22,9 @@ pub struct PaperResult {
     pub mean_range_joints_1_3_deg: f64,
     /// Wall time reported, seconds (not reported for FP).
     pub time_s: Option<f64>,
-    /// Alternations between the two phases reported.
-    pub alternations: Option<usize>,
+    /// Complete Phase-1 → Phase-2 passes reported ("three alternations between two complete phases"
+    /// for experiment 3, one for the others): our `metrics.phase1.runs`, i.e. reruns + 1.
+    pub phase1_runs: Option<usize>,
 }
 
 const P_FP: [[f64; 3]; 8] = [
@@ -98,7 +101,7 @@ pub const TABLE_2: [PaperResult; 4] = [
         joint_range_deg: [171.6, 91.4, 135.3, 104.9, 208.9, 157.5],
         mean_range_joints_1_3_deg: 132.8,
         time_s: None,
-        alternations: None,
+        phase1_runs: None,
     },
     PaperResult {
         scene: "exp1",
@@ -109,7 +112,7 @@ pub const TABLE_2: [PaperResult; 4] = [
         joint_range_deg: [142.9, 89.6, 59.9, 101.7, 164.5, 142.3],
         mean_range_joints_1_3_deg: 97.5,
         time_s: Some(1840.0),
-        alternations: Some(1),
+        phase1_runs: Some(1),
     },
     PaperResult {
         scene: "exp2",
@@ -120,7 +123,7 @@ pub const TABLE_2: [PaperResult; 4] = [
         joint_range_deg: [132.7, 113.3, 81.2, 88.4, 132.8, 0.0],
         mean_range_joints_1_3_deg: 109.1,
         time_s: Some(1810.0),
-        alternations: Some(1),
+        phase1_runs: Some(1),
     },
     PaperResult {
         scene: "exp3",
@@ -131,9 +134,21 @@ pub const TABLE_2: [PaperResult; 4] = [
         joint_range_deg: [111.3, 113.8, 283.6, 259.5, 45.1, 341.2],
         mean_range_joints_1_3_deg: 169.6,
         time_s: Some(4426.0),
-        alternations: Some(3),
+        phase1_runs: Some(3),
     },
 ];
+
+impl PaperResult {
+    /// The printed orientation of node `i` of `positions` (start first): the RPP columns list RPY
+    /// from the target back, which only this reading makes consistent (their RPY(1) is the target's).
+    pub fn rpy_at_node(&self, i: usize) -> Option<[f64; 3]> {
+        let n = self.rpy_deg.len();
+        if i >= n {
+            return None;
+        }
+        Some(if self.column.starts_with("RPP") { self.rpy_deg[n - 1 - i] } else { self.rpy_deg[i] })
+    }
+}
 
 /// The paper's figures for a bundled scene name, if it is one of the four.
 pub fn paper_result(scene: &str) -> Option<&'static PaperResult> {

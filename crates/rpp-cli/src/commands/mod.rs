@@ -4,6 +4,7 @@ pub mod check;
 pub mod collide;
 pub mod fk;
 pub mod ik;
+pub mod paper;
 pub mod plan;
 
 use rpp_core::plan::clean;

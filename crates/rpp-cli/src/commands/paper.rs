@@ -1,0 +1,104 @@
+//! `rpp paper`: plans the paper's four bundled set-ups and prints them beside the figures the paper
+//! reports (§4.3, Table 2, Fig. 8). The figures come from `rpp_core::paper`; this only lays them out.
+
+use super::{num, nums};
+use crate::args::PaperArgs;
+use crate::{out, CliResult};
+use rpp_core::paper::{PaperResult, TABLE_2};
+use rpp_core::plan::Plan;
+use rpp_core::planner::{plan_with, PlanOptions};
+use rpp_core::scene::Scene;
+use rpp_core::RppError;
+use std::process::ExitCode;
+
+/// Runs `rpp paper`: exit 0 when all four plan, 1 when any fails (its row says why).
+pub fn run(a: PaperArgs) -> CliResult<ExitCode> {
+    let mut results: Vec<(&PaperResult, Result<Plan, String>)> = Vec::new();
+    for paper in &TABLE_2 {
+        let path = a.scenes.join(format!("{}.toml", paper.scene));
+        let mut scene = Scene::from_toml_file(&path)?;
+        if let Some(seed) = a.seed {
+            scene.seed = seed;
+        }
+        if let Some(search) = a.search {
+            scene.planner.search = search.into();
+        }
+        let r = match plan_with(&scene, PlanOptions { threads: a.threads.map(|t| t as usize), progress: None }) {
+            Ok(p) => Ok(p),
+            Err(RppError::Planning(f)) => Err(format!("{} ({})", f.kind.as_str(), f.message)),
+            Err(e) => return Err(e.into()),
+        };
+        results.push((paper, r));
+    }
+    out(&table(&results))?;
+    let failed = results.iter().any(|(_, r)| r.is_err());
+    Ok(if failed { ExitCode::from(crate::EXIT_NO_RESULT) } else { ExitCode::SUCCESS })
+}
+
+fn table(results: &[(&PaperResult, Result<Plan, String>)]) -> String {
+    let mut t = String::from(
+        "The paper's four experiments (§4.3, Table 2, Fig. 8): the paper's figures beside rpp's.\n\
+         Ranges are max - min of each joint over the motion, degrees.\n\n",
+    );
+    let head: Vec<String> = results.iter().map(|(p, _)| format!("{} ({})", p.column, p.scene)).collect();
+    t.push_str(&format!("{:<24}", ""));
+    for h in &head {
+        t.push_str(&format!("{h:<30}"));
+    }
+    t.push('\n');
+    t.push_str(&format!("{:<24}", ""));
+    for _ in results {
+        t.push_str(&format!("{:<15}{:<15}", "paper", "rpp"));
+    }
+    t.push('\n');
+    let mut row = |name: &str, f: &dyn Fn(&PaperResult) -> String, g: &dyn Fn(&Plan) -> String| {
+        t.push_str(&format!("{name:<24}"));
+        for (p, r) in results {
+            let ours = match r {
+                Ok(plan) => g(plan),
+                Err(_) => "failed".into(),
+            };
+            t.push_str(&format!("{:<15}{:<15}", f(p), ours));
+        }
+        t.push('\n');
+    };
+    row("nodes", &|p| p.positions.len().to_string(), &|q| q.nodes.len().to_string());
+    row("path length (m)", &|p| num(p.length_m, 2), &|q| num(q.metrics.path_length_m, 2));
+    row("Phase-1 runs", &|p| p.phase1_runs.map(|r| r.to_string()).unwrap_or("-".into()), &|q| {
+        q.metrics.phase1.runs.to_string()
+    });
+    for j in 0..6 {
+        row(&format!("range joint {} (deg)", j + 1), &|p| num(p.joint_range_deg[j], 1), &|q| {
+            num(q.metrics.joint_range_deg[j], 1)
+        });
+    }
+    row("mean range 1-3 (deg)", &|p| num(p.mean_range_joints_1_3_deg, 1), &|q| {
+        num(q.metrics.mean_range_joints_1_3_deg, 1)
+    });
+    row("time (s)", &|p| p.time_s.map(|s| num(s, 0)).unwrap_or("-".into()), &|q| num(q.metrics.total_time_s, 3));
+    for (p, r) in results {
+        t.push_str(&format!(
+            "\n{} ({}): node (start first), paper position / RPY, rpp position / RPY\n",
+            p.column, p.scene
+        ));
+        match r {
+            Err(msg) => t.push_str(&format!("  rpp failed: {msg}\n")),
+            Ok(plan) => {
+                let n = p.positions.len().max(plan.nodes.len());
+                for i in 0..n {
+                    let paper = match (p.positions.get(i), p.rpy_at_node(i)) {
+                        (Some(pos), Some(rpy)) => format!("[{}] [{}]", nums(pos, 0, ", "), nums(&rpy, 0, ", ")),
+                        _ => String::new(),
+                    };
+                    let ours = plan
+                        .nodes
+                        .get(i)
+                        .map(|nd| format!("[{}] [{}]", nums(&nd.position, 0, ", "), nums(&nd.rpy_deg, 1, ", ")))
+                        .unwrap_or_default();
+                    t.push_str(&format!("  {:>2}  {paper:<34}{ours}\n", i + 1));
+                }
+            }
+        }
+    }
+    t
+}
