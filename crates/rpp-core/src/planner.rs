@@ -73,16 +73,21 @@ fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> Result<T> +
 }
 
 /// Count of each rejection reason key.
-type Reasons = BTreeMap<String, usize>;
+/// (Keyed by the rejection itself on the hot path; turned into the JSON's string keys only when a
+/// node is reported.)
+type Reasons = BTreeMap<Rejection, usize>;
 
 fn add_reason(r: &mut Reasons, why: &Rejection) {
-    *r.entry(why.key()).or_insert(0) += 1;
+    *r.entry(*why).or_insert(0) += 1;
 }
 
-fn merge(into: &mut Reasons, from: &Reasons) {
-    for (k, v) in from {
-        *into.entry(k.clone()).or_insert(0) += v;
+/// The JSON form: reason key (`collision:O2->M2`, ...) → count.
+fn keyed(r: &Reasons) -> BTreeMap<String, usize> {
+    let mut out = BTreeMap::new();
+    for (k, v) in r {
+        *out.entry(k.key()).or_insert(0) += v;
     }
+    out
 }
 
 /// A placed node, in planning order.
@@ -109,9 +114,17 @@ struct Phase2Fail {
 }
 
 /// Result of one candidate at one node.
-enum Evaluated {
-    Feasible { q: [f64; 6], samples: Vec<[f64; 6]>, cost: f64 },
-    Rejected(Reasons),
+enum Evaluated<'a> {
+    Feasible {
+        q: [f64; 6],
+        samples: Vec<[f64; 6]>,
+        cost: f64,
+    },
+    /// Rejected: the rejected IK solutions at the node (borrowed from the cache) and the rejected motions.
+    Rejected {
+        at_node: &'a [Rejection],
+        motions: Vec<Rejection>,
+    },
 }
 
 /// Everything fixed for one plan.
@@ -322,35 +335,28 @@ impl<'s> Planner<'s> {
     }
 
     /// One candidate at one node (eq. 11 constraints and the motion of SPEC §5.4).
-    fn evaluate(&self, prev_pose: &Isometry3<f64>, prev_q: &[f64; 6], state: usize, c: &Candidate) -> Evaluated {
-        let mut reasons = Reasons::new();
+    fn evaluate(&self, prev_pose: &Isometry3<f64>, prev_q: &[f64; 6], state: usize, c: &Candidate) -> Evaluated<'_> {
         let stat = self.static_check(state, c);
-        for why in &stat.rejections {
-            add_reason(&mut reasons, why);
-        }
+        let at_node = stat.rejections.as_slice();
         if !stat.any_valid {
-            return Evaluated::Rejected(reasons);
+            return Evaluated::Rejected { at_node, motions: Vec::new() };
         }
         let pose = self.pose_at(self.lattice.point(state), c);
-        let pose = &pose;
         let robot = self.robot();
         match self.motion.interpolation {
             // The tracked branch fixes Θ(t) from Θ(t-1): one configuration per candidate.
-            Interpolation::Cartesian => match cartesian_motion(&self.checker, &self.motion, prev_pose, prev_q, pose) {
+            Interpolation::Cartesian => match cartesian_motion(&self.checker, &self.motion, prev_pose, prev_q, &pose) {
                 Ok(samples) => {
                     let q = *samples.last().expect("motion has samples");
                     Evaluated::Feasible { q, cost: robot.weighted_distance(&q, prev_q), samples }
                 }
-                Err(why) => {
-                    add_reason(&mut reasons, &why);
-                    Evaluated::Rejected(reasons)
-                }
+                Err(why) => Evaluated::Rejected { at_node, motions: vec![why] },
             },
             Interpolation::Joint => {
                 let mut best: Option<([f64; 6], Vec<[f64; 6]>, f64)> = None;
-                let admitted =
-                    robot.ik_raw(pose).iter().filter_map(|s| self.admit(&s.q, prev_q).ok()).collect::<Vec<_>>();
-                for q in admitted {
+                let mut motions = Vec::new();
+                for s in robot.ik_raw(&pose).iter() {
+                    let Ok(q) = self.admit(&s.q, prev_q) else { continue };
                     match joint_motion(&self.checker, &self.motion, prev_q, &q) {
                         Ok(samples) => {
                             let cost = robot.weighted_distance(&q, prev_q);
@@ -358,12 +364,12 @@ impl<'s> Planner<'s> {
                                 best = Some((q, samples, cost));
                             }
                         }
-                        Err(why) => add_reason(&mut reasons, &why),
+                        Err(why) => motions.push(why),
                     }
                 }
                 match best {
                     Some((q, samples, cost)) => Evaluated::Feasible { q, samples, cost },
-                    None => Evaluated::Rejected(reasons),
+                    None => Evaluated::Rejected { at_node, motions },
                 }
             }
         }
@@ -401,7 +407,11 @@ impl<'s> Planner<'s> {
                                 chosen = Some((*c, q, samples, cost));
                             }
                         }
-                        Evaluated::Rejected(r) => merge(&mut reasons, &r),
+                        Evaluated::Rejected { at_node, motions } => {
+                            for why in at_node.iter().chain(&motions) {
+                                add_reason(&mut reasons, why);
+                            }
+                        }
                     }
                 }
                 if chosen.is_some() {
@@ -455,7 +465,7 @@ impl<'s> Planner<'s> {
                     if scene.mode == Mode::Rpp { scene.target_rpy_deg } else { scene.start_rpy_deg },
                     summarize(&fixed_reasons)
                 ),
-                vec![BlockedNode { position: fixed_pos, reasons: fixed_reasons, failed_at: None }],
+                vec![BlockedNode { position: fixed_pos, reasons: keyed(&fixed_reasons), failed_at: None }],
                 metrics,
             ));
         }
@@ -472,7 +482,7 @@ impl<'s> Planner<'s> {
                     free_pos,
                     summarize(&free_reasons)
                 ),
-                vec![BlockedNode { position: free_pos, reasons: free_reasons, failed_at: None }],
+                vec![BlockedNode { position: free_pos, reasons: keyed(&free_reasons), failed_at: None }],
                 metrics,
             ));
         }
@@ -569,7 +579,11 @@ impl<'s> Planner<'s> {
                         idx -= 1;
                     }
                     let failed_at = (idx != fail.depth).then_some(positions[fail.depth]);
-                    blocked_nodes.push(BlockedNode { position: positions[idx], reasons: fail.reasons, failed_at });
+                    blocked_nodes.push(BlockedNode {
+                        position: positions[idx],
+                        reasons: keyed(&fail.reasons),
+                        failed_at,
+                    });
                     if idx == 0 {
                         metrics.phase2_time_s = phase2_time;
                         metrics.total_time_s = t0.elapsed().as_secs_f64();
@@ -736,7 +750,7 @@ fn summarize(r: &Reasons) -> String {
     if r.is_empty() {
         return "no candidate".into();
     }
-    r.iter().map(|(k, v)| format!("{k} x{v}")).collect::<Vec<_>>().join(", ")
+    keyed(r).iter().map(|(k, v)| format!("{k} x{v}")).collect::<Vec<_>>().join(", ")
 }
 
 fn empty_metrics(search: SearchKind) -> Metrics {
