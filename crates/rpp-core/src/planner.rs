@@ -401,7 +401,7 @@ impl<'s> Planner<'s> {
                                 (None, _) => true,
                                 (Some(_), Selection::First) => false,
                                 // Eq. 11; ties keep the earlier candidate.
-                                (Some(b), Selection::Weighted) => cost < b.3,
+                                (Some(b), Selection::Weighted) => cost < b.3 - COST_TIE,
                             };
                             if better {
                                 chosen = Some((*c, q, samples, cost));
@@ -544,7 +544,7 @@ impl<'s> Planner<'s> {
                 Mode::Rpp => {
                     let results: Vec<_> =
                         first_configs.par_iter().map(|q0| self.phase2(&path.states, &positions, rpy0, *q0)).collect();
-                    pick(results)
+                    pick(self.robot(), results)
                 }
                 // SPEC §5.5: the first start configuration that yields a plan is kept.
                 Mode::Fp => {
@@ -714,15 +714,26 @@ impl<'s> Planner<'s> {
     }
 }
 
-/// Of the Phase-2 runs from each first configuration: the success with the least total eq. 11 motion
-/// (ties: the earlier configuration), else the deepest failure (ties: the earlier one).
-fn pick(results: Vec<std::result::Result<Phase2Ok, Phase2Fail>>) -> std::result::Result<Phase2Ok, Phase2Fail> {
+/// Costs closer than this (radians) are a tie: rounding must not decide between equal motions.
+const COST_TIE: f64 = 1e-9;
+
+/// Of the Phase-2 runs from each first configuration: the success with the least total eq. 11 motion,
+/// ties (2π-equivalents of joint 6 move identically) to the first configuration nearer q = 0 by the
+/// weights, then to the earlier one; else the deepest failure (ties: the earlier one).
+fn pick(
+    robot: &crate::robot::Robot,
+    results: Vec<std::result::Result<Phase2Ok, Phase2Fail>>,
+) -> std::result::Result<Phase2Ok, Phase2Fail> {
     let mut best: Option<Phase2Ok> = None;
     let mut fails = Vec::new();
+    let home = |p: &Phase2Ok| robot.weighted_distance(&p.nodes[0].q, &[0.0; 6]);
     for r in results {
         match r {
             Ok(ok) => {
-                if best.as_ref().is_none_or(|b| ok.cost < b.cost) {
+                let better = best.as_ref().is_none_or(|b| {
+                    ok.cost < b.cost - COST_TIE || ((ok.cost - b.cost).abs() <= COST_TIE && home(&ok) < home(b))
+                });
+                if better {
                     best = Some(ok);
                 }
             }

@@ -256,3 +256,13 @@ fn check_scene_reports_reachability() {
     assert!(r.target.collision_free >= 1);
     assert!(r.start.feasible_orientations >= 1);
 }
+
+#[test]
+fn equal_motion_ties_go_to_the_target_solution_nearer_home() {
+    // The 2π-equivalents of joint 6 (range ±360°) move identically; the plan keeps the one nearer q = 0.
+    for name in ["exp1", "exp3"] {
+        let p = plan(&load(name, SearchKind::Astar)).unwrap();
+        let j6 = p.nodes.last().unwrap().joints_deg[5];
+        assert!(j6.abs() <= 180.0 + 1e-9, "{name}: target joint 6 = {j6}");
+    }
+}
