@@ -18,8 +18,7 @@ def python_blocks(readme: str) -> list[str]:
 
 def test_readme_python_example_runs(root: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     blocks = python_blocks((root / "README.md").read_text(encoding="utf-8"))
-    if not blocks:
-        pytest.skip("README.md has no ```python block under '## Python' yet")
+    assert blocks, "README.md must keep a ```python example under '## Python'"
     monkeypatch.chdir(root)  # the example uses paths relative to the repository (scenes/...)
     for i, code in enumerate(blocks):
         script = tmp_path / f"readme_{i}.py"
