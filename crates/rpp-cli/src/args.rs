@@ -102,6 +102,37 @@ impl From<SearchArg> for SearchKind {
     }
 }
 
+/// Flags of `plan` and `paper` that override the scene or set the worker threads.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Override the scene's RNG seed.
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Override the scene's Phase-1 search (the paper's is dyna-q).
+    #[arg(long, value_enum, value_name = "SEARCH")]
+    pub search: Option<SearchArg>,
+    /// Worker threads (default: one per core). The plan does not depend on it.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
+}
+
+impl RunArgs {
+    /// Applies the overrides to a loaded scene.
+    pub fn apply(&self, scene: &mut rpp_core::scene::Scene) {
+        if let Some(seed) = self.seed {
+            scene.seed = seed;
+        }
+        if let Some(search) = self.search {
+            scene.planner.search = search.into();
+        }
+    }
+
+    /// The thread count for `PlanOptions`.
+    pub fn threads(&self) -> Option<usize> {
+        self.threads.map(|t| t as usize)
+    }
+}
+
 /// `rpp plan`.
 #[derive(Debug, Args)]
 pub struct PlanArgs {
@@ -123,15 +154,9 @@ pub struct PlanArgs {
     /// the trajectory), arm.svg (the arm at every node).
     #[arg(long, value_name = "DIR")]
     pub svg: Option<PathBuf>,
-    /// Override the scene's RNG seed.
-    #[arg(long, value_name = "N")]
-    pub seed: Option<u64>,
-    /// Override the scene's Phase-1 search.
-    #[arg(long, value_enum, value_name = "SEARCH")]
-    pub search: Option<SearchArg>,
-    /// Worker threads for Phase 2 (default: one per core). The plan does not depend on it.
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
-    pub threads: Option<u32>,
+    /// Scene overrides and threads.
+    #[command(flatten)]
+    pub run: RunArgs,
     /// Print neither the summary nor the progress bar (errors are still printed).
     #[arg(short, long)]
     pub quiet: bool,
@@ -154,15 +179,9 @@ pub struct PaperArgs {
     /// Directory holding fp.toml, exp1.toml, exp2.toml and exp3.toml.
     #[arg(long, value_name = "DIR", default_value = "scenes")]
     pub scenes: PathBuf,
-    /// Override the scenes' RNG seed.
-    #[arg(long, value_name = "N")]
-    pub seed: Option<u64>,
-    /// Override the scenes' Phase-1 search (the paper's is dyna-q).
-    #[arg(long, value_enum, value_name = "SEARCH")]
-    pub search: Option<SearchArg>,
-    /// Worker threads (default: one per core). The plans do not depend on it.
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
-    pub threads: Option<u32>,
+    /// Scene overrides and threads.
+    #[command(flatten)]
+    pub run: RunArgs,
 }
 
 /// Parses exactly `N` comma-separated finite numbers; the message names what is wrong.

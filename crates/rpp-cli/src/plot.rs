@@ -36,12 +36,7 @@ const FONT: &str = "sans-serif";
 /// returns the paths written.
 pub fn write_all(dir: &Path, scene: &Scene, plan: &Plan) -> CliResult<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).map_err(|e| CliError::output(dir, e))?;
-    let checker = CollisionChecker::new(
-        scene.robot.clone(),
-        scene.world()?,
-        scene.planner.collision_model,
-        scene.planner.safety_factor,
-    )?;
+    let checker = scene.collision_checker()?;
     let data = PlotData::new(scene, plan, &checker);
     type Figure = fn(&Area, &PlotData) -> DrawResult;
     let figures: [(&str, (u32, u32), Figure); 4] = [

@@ -9,25 +9,7 @@ use rpp_core::search::dyna_q::{train, DynaQOutcome, DynaQParams, Reward, EARLY_S
 use rpp_core::search::{Phase1Error, Phase1Problem};
 use std::time::Instant;
 
-const SET1: &[[f64; 3]] = &[
-    [0., 2., -5.],
-    [0., 2., -4.],
-    [0., 2., -3.],
-    [0., 2., -2.],
-    [0., 2., -1.],
-    [0., 2., 0.],
-    [0., 2., 1.],
-    [0., 2., 2.],
-    [0., 2., 3.],
-    [0., 3., -5.],
-    [0., 3., -4.],
-    [0., 3., -3.],
-    [0., 3., -2.],
-    [0., 3., -1.],
-];
-const SET2: &[[f64; 3]] =
-    &[[0., 2., 0.], [0., 2., 2.], [0., 2., 1.], [0., 1., -1.], [0., 2., -1.], [0., 1., 1.], [0., 1., 2.]];
-const START: [f64; 3] = [0., -2., 4.];
+use rpp_core::paper::{OBSTACLE_SET_1, OBSTACLE_SET_2, START, TARGET_1, TARGET_2};
 
 /// First episode from which the greedy roll-out has the final number of moves (the paper's Fig. 6
 /// looks at node counts, not lengths).
@@ -58,7 +40,7 @@ fn main() {
         "{:<5} {:<7} {:<6} {:>5} | {:>9} {:>9} {:>6} | {:>13} {:>13} | {:>9}",
         "set", "reward", "N_d", "gamma", "min_steps", "A*_len", "failed", "conv(len)", "conv(moves)", "ms/run"
     );
-    for (set, obstacles, target) in [(1, SET1, [-1., 3., -2.]), (2, SET2, [0., 3., -2.])] {
+    for (set, obstacles, target) in [(1, &OBSTACLE_SET_1[..], TARGET_1), (2, &OBSTACLE_SET_2[..], TARGET_2)] {
         let blocked = lattice.mask_of_points(obstacles);
         let p = Phase1Problem {
             lattice: &lattice,

@@ -1,6 +1,35 @@
 //! The figures the paper reports for its four experiments (§4.3, Table 2, Fig. 8), so results can be
 //! printed beside them. Data only: nothing here is used to plan.
 
+/// The start of every experiment (§4.1).
+pub const START: [f64; 3] = [0.0, -2.0, 4.0];
+/// Target point 1 (experiments FP, 1 and 2).
+pub const TARGET_1: [f64; 3] = [-1.0, 3.0, -2.0];
+/// Target point 2 (experiment 3).
+pub const TARGET_2: [f64; 3] = [0.0, 3.0, -2.0];
+/// Radius of the paper's spherical obstacles, metres.
+pub const OBSTACLE_RADIUS: f64 = 0.3;
+/// Centres of obstacle set 1 (experiments FP, 1 and 2), §4.1.
+pub const OBSTACLE_SET_1: [[f64; 3]; 14] = [
+    [0., 2., -5.],
+    [0., 2., -4.],
+    [0., 2., -3.],
+    [0., 2., -2.],
+    [0., 2., -1.],
+    [0., 2., 0.],
+    [0., 2., 1.],
+    [0., 2., 2.],
+    [0., 2., 3.],
+    [0., 3., -5.],
+    [0., 3., -4.],
+    [0., 3., -3.],
+    [0., 3., -2.],
+    [0., 3., -1.],
+];
+/// Centres of obstacle set 2 (experiment 3), §4.1, in the paper's order.
+pub const OBSTACLE_SET_2: [[f64; 3]; 7] =
+    [[0., 2., 0.], [0., 2., 2.], [0., 2., 1.], [0., 1., -1.], [0., 2., -1.], [0., 1., 1.], [0., 1., 2.]];
+
 /// One column of Table 2 with the §4.3 figures of the same experiment.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PaperResult {

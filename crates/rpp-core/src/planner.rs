@@ -160,7 +160,7 @@ struct StaticCache {
 impl<'s> Planner<'s> {
     fn new(scene: &'s Scene) -> Result<Self> {
         let p = &scene.planner;
-        let checker = CollisionChecker::new(scene.robot.clone(), scene.world()?, p.collision_model, p.safety_factor)?;
+        let checker = scene.collision_checker()?;
         let lattice = scene.lattice()?;
         let n = p.posture_divisions();
         let (order, selection) = match scene.mode {

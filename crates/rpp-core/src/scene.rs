@@ -1,7 +1,7 @@
 //! Scenes (SPEC §6): strict loading from TOML (or any serde value, such as a Python dict via JSON),
 //! validation with errors that name the key and the file.
 
-use crate::collision::{CollisionModel, CollisionWorld, Obstacle};
+use crate::collision::{CollisionChecker, CollisionModel, CollisionWorld, Obstacle};
 use crate::error::{Result, RppError};
 use crate::lattice::Lattice;
 use crate::motion::Interpolation;
@@ -558,6 +558,17 @@ impl Scene {
     pub fn lattice(&self) -> Result<Lattice> {
         Lattice::new(self.workspace.min, self.workspace.max, self.workspace.step)
             .map_err(|e| RppError::scene(&self.source, "workspace", e.to_string()))
+    }
+
+    /// The arm's envelope against the obstacles, with the scene's collision model and safety factor.
+    pub fn collision_checker(&self) -> Result<CollisionChecker> {
+        CollisionChecker::new(
+            self.robot.clone(),
+            self.world()?,
+            self.planner.collision_model,
+            self.planner.safety_factor,
+        )
+        .map_err(|e| RppError::scene(&self.source, "planner.safety_factor", e.to_string()))
     }
 
     /// The obstacles as a collision world.

@@ -8,29 +8,9 @@ use rpp_core::search::dyna_q::{train, DynaQParams, Progress, Reward};
 use rpp_core::search::{LatticePath, Phase1Error, Phase1Problem};
 use rpp_core::RppError;
 
-/// Obstacle set 1 of the paper (experiments 1 and 2).
-const SET1: [[f64; 3]; 14] = [
-    [0., 2., -5.],
-    [0., 2., -4.],
-    [0., 2., -3.],
-    [0., 2., -2.],
-    [0., 2., -1.],
-    [0., 2., 0.],
-    [0., 2., 1.],
-    [0., 2., 2.],
-    [0., 2., 3.],
-    [0., 3., -5.],
-    [0., 3., -4.],
-    [0., 3., -3.],
-    [0., 3., -2.],
-    [0., 3., -1.],
-];
-/// Obstacle set 2 of the paper (experiment 3).
-const SET2: [[f64; 3]; 7] =
-    [[0., 2., 0.], [0., 2., 2.], [0., 2., 1.], [0., 1., -1.], [0., 2., -1.], [0., 1., 1.], [0., 1., 2.]];
-const START: [f64; 3] = [0., -2., 4.];
-const TARGET1: [f64; 3] = [-1., 3., -2.];
-const TARGET2: [f64; 3] = [0., 3., -2.];
+use rpp_core::paper::{
+    OBSTACLE_SET_1 as SET1, OBSTACLE_SET_2 as SET2, START, TARGET_1 as TARGET1, TARGET_2 as TARGET2,
+};
 
 /// The paper's box and lattice.
 fn paper_lattice() -> Lattice {

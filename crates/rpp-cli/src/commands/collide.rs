@@ -3,7 +3,6 @@
 use super::{num, q_rad, warn_limits};
 use crate::args::CollideArgs;
 use crate::{out, CliResult};
-use rpp_core::collision::CollisionChecker;
 use rpp_core::scene::Scene;
 use serde::Serialize;
 use std::process::ExitCode;
@@ -30,12 +29,7 @@ pub fn run(a: CollideArgs) -> CliResult<ExitCode> {
     let scene = Scene::from_toml_file(&a.scene)?;
     let q = q_rad(&a.joints_deg);
     warn_limits(&scene.robot, &q);
-    let checker = CollisionChecker::new(
-        scene.robot.clone(),
-        scene.world()?,
-        scene.planner.collision_model,
-        scene.planner.safety_factor,
-    )?;
+    let checker = scene.collision_checker()?;
     let contact = checker.first_contact(&q);
     let links = checker.clearance(&q);
     // With no obstacles every clearance is infinite: JSON gets null, text "none".

@@ -17,13 +17,8 @@ pub fn run(a: PaperArgs) -> CliResult<ExitCode> {
     for paper in &TABLE_2 {
         let path = a.scenes.join(format!("{}.toml", paper.scene));
         let mut scene = Scene::from_toml_file(&path)?;
-        if let Some(seed) = a.seed {
-            scene.seed = seed;
-        }
-        if let Some(search) = a.search {
-            scene.planner.search = search.into();
-        }
-        let r = match plan_with(&scene, PlanOptions { threads: a.threads.map(|t| t as usize), progress: None }) {
+        a.run.apply(&mut scene);
+        let r = match plan_with(&scene, PlanOptions { threads: a.run.threads(), progress: None }) {
             Ok(p) => Ok(p),
             Err(RppError::Planning(f)) => Err(format!("{} ({})", f.kind.as_str(), f.message)),
             Err(e) => return Err(e.into()),

@@ -16,14 +16,9 @@ use std::process::ExitCode;
 /// goes back to `main` (exit 1).
 pub fn run(a: PlanArgs) -> CliResult<ExitCode> {
     let mut scene = Scene::from_toml_file(&a.scene)?;
-    if let Some(seed) = a.seed {
-        scene.seed = seed;
-    }
-    if let Some(search) = a.search {
-        scene.planner.search = search.into();
-    }
+    a.run.apply(&mut scene);
     let show_progress = !a.quiet && std::io::stderr().is_terminal();
-    let result = run_planner(&scene, a.threads.map(|t| t as usize), show_progress);
+    let result = run_planner(&scene, a.run.threads(), show_progress);
     match result {
         Ok(plan) => {
             let json = plan.to_json();
