@@ -1,12 +1,15 @@
 //! Argument and result conversion: numpy arrays in (shape and value checks), fresh float64 arrays
 //! and plain Python objects out. Degrees at this edge, radians in the core (SPEC §2).
 
+use crate::batch::{par_rows, row_major};
+use crate::errors::guard;
 use numpy::ndarray::{Array2, Array3, ArrayViewD};
 use numpy::{AllowTypeChange, PyArrayLikeDyn};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rpp_core::nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Any array-like of numbers (lists, tuples, int arrays...), converted to float64.
 pub type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
@@ -25,7 +28,7 @@ pub fn configs_deg(arr: &ArrayIn<'_>, name: &str) -> PyResult<(Vec<[f64; 6]>, bo
             return Err(PyValueError::new_err(format!("{name} must have shape (6,) or (N, 6), got {s:?}")));
         }
     };
-    let flat: Vec<f64> = a.iter().copied().collect();
+    let flat = row_major(&a);
     if let Some(i) = flat.iter().position(|v| !v.is_finite()) {
         return Err(PyValueError::new_err(format!(
             "{name} must be finite, got {} at {}",
@@ -35,6 +38,64 @@ pub fn configs_deg(arr: &ArrayIn<'_>, name: &str) -> PyResult<(Vec<[f64; 6]>, bo
     }
     let qs = (0..rows).map(|r| std::array::from_fn(|j| flat[r * 6 + j].to_radians())).collect();
     Ok((qs, batched))
+}
+
+/// Runs `f` on each configuration of a `(6,)` or `(N, 6)` array in degrees (radians passed on),
+/// each writing its `width` items of one fresh output (preset to `init`); batches of `parallel_min`
+/// or more run with the GIL released, `chunk` rows per Rayon task. Same checks and messages as
+/// [`configs_deg`]: a non-finite entry is reported (the first one) and `f` never sees it.
+///
+/// Returns the output, the row count and whether the input was a batch.
+#[allow(clippy::too_many_arguments)]
+pub fn map_configs_deg<T, F>(
+    py: Python<'_>,
+    arr: &ArrayIn<'_>,
+    name: &str,
+    width: usize,
+    chunk: usize,
+    parallel_min: usize,
+    init: T,
+    f: F,
+) -> PyResult<(Vec<T>, usize, bool)>
+where
+    T: Copy + Send + Sync,
+    F: Fn(&[f64; 6], &mut [T]) + Sync + Send,
+{
+    let a = arr.as_array();
+    let (n, batched) = match a.shape() {
+        [6] => (1, false),
+        [n, 6] => (*n, true),
+        s => {
+            return Err(PyValueError::new_err(format!("{name} must have shape (6,) or (N, 6), got {s:?}")));
+        }
+    };
+    let flat = row_major(&a);
+    let flat: &[f64] = &flat;
+    let bad = AtomicBool::new(false);
+    let work = || {
+        guard(|| {
+            Ok(par_rows(n, width, chunk, parallel_min, init, |first, out| {
+                for (r, o) in out.chunks_exact_mut(width).enumerate() {
+                    let row = &flat[(first + r) * 6..(first + r) * 6 + 6];
+                    if !row.iter().all(|v| v.is_finite()) {
+                        bad.store(true, Ordering::Relaxed);
+                        continue;
+                    }
+                    f(&std::array::from_fn(|j| row[j].to_radians()), o);
+                }
+            }))
+        })
+    };
+    let out = if n >= parallel_min { py.detach(work) } else { work() }?;
+    if bad.load(Ordering::Relaxed) {
+        let i = flat.iter().position(|v| !v.is_finite()).expect("a non-finite entry was seen");
+        return Err(PyValueError::new_err(format!(
+            "{name} must be finite, got {} at {}",
+            flat[i],
+            index_text(i, 6, batched)
+        )));
+    }
+    Ok((out, n, batched))
 }
 
 /// One `(6,)` configuration in degrees; radians out.
@@ -55,7 +116,7 @@ pub fn poses(arr: &ArrayIn<'_>, name: &str) -> PyResult<(Vec<Isometry3<f64>>, bo
         [n, 4, 4] => (*n, true),
         s => return Err(PyValueError::new_err(format!("{name} must have shape (4, 4) or (N, 4, 4), got {s:?}"))),
     };
-    let flat: Vec<f64> = a.iter().copied().collect();
+    let flat = row_major(&a);
     (0..n)
         .map(|k| {
             let m = &flat[k * 16..k * 16 + 16];
@@ -68,7 +129,8 @@ pub fn poses(arr: &ArrayIn<'_>, name: &str) -> PyResult<(Vec<Isometry3<f64>>, bo
         .map(|v| (v, batched))
 }
 
-fn pose_from_rows(m: &[f64]) -> Result<Isometry3<f64>, String> {
+/// The pose of one row-major 4×4 (16 values), or why it is not a rigid transform.
+pub fn pose_from_rows(m: &[f64]) -> Result<Isometry3<f64>, String> {
     if m.iter().any(|v| !v.is_finite()) {
         return Err("it has a non-finite entry".into());
     }
@@ -96,11 +158,6 @@ pub fn pose_rows(t: &Isometry3<f64>) -> [f64; 16] {
 pub fn poses_array(ts: &[Isometry3<f64>]) -> Array3<f64> {
     let flat: Vec<f64> = ts.iter().flat_map(pose_rows).collect();
     Array3::from_shape_vec((ts.len(), 4, 4), flat).expect("4x4 per pose")
-}
-
-/// `(4, 4)` array of one pose.
-pub fn pose_array(t: &Isometry3<f64>) -> Array2<f64> {
-    Array2::from_shape_vec((4, 4), pose_rows(t).to_vec()).expect("4x4")
 }
 
 /// `(N, 6)` array in degrees of configurations in radians.

@@ -1,6 +1,7 @@
 //! Python bindings of rpp: a thin layer that converts arguments, calls `rpp-core` and converts
 //! results. Argument checks that guard the core live in `convert.rs`, error mapping in `errors.rs`.
 
+mod batch;
 mod convert;
 mod errors;
 mod plan;

@@ -1,22 +1,29 @@
 //! `rpp.Robot`: the core `Robot` behind a newtype; FK, IK and the Jacobian over numpy arrays.
 
-use crate::convert::{config_deg, configs_array_deg, configs_deg, pose_array, poses, poses_array, ArrayIn};
+use crate::batch::{par_rows2, row_major};
+use crate::convert::{
+    config_deg, configs_array_deg, map_configs_deg, pose_from_rows, pose_rows, poses, poses_array, ArrayIn,
+};
 use crate::errors::{guard, IntoPyResult};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rayon::prelude::*;
+use rpp_core::batch::{LimitedIk, MAX_BRANCHES};
 use rpp_core::plan::clean;
 use rpp_core::presets::PAPER_WEIGHTS;
 use rpp_core::{DhJoint, Robot};
-
-/// Most closed-form IK branches of a 6R arm with a Pieper structure.
-const MAX_BRANCHES: usize = 8;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Below this many poses a batch runs on the calling thread: Rayon's hand-off costs more.
 const PARALLEL_MIN: usize = 256;
+
+/// Poses per Rayon task in `ik_batch` (~0.1 ms of work: coarse enough that scheduling is noise).
+const IK_CHUNK: usize = 256;
+
+/// Configurations per Rayon task in a batch `fk`.
+const FK_CHUNK: usize = 1024;
 
 /// The keys of one DH row, in the order of a tuple row.
 const DH_KEYS: [&str; 6] = ["alpha_deg", "a", "d", "offset_deg", "min_deg", "max_deg"];
@@ -100,13 +107,13 @@ impl PyRobot {
 
     /// End-effector pose: `(6,)` degrees → `(4, 4)`; `(N, 6)` → `(N, 4, 4)`.
     fn fk<'py>(&self, py: Python<'py>, q_deg: ArrayIn<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let (qs, batched) = configs_deg(&q_deg, "q_deg")?;
         let r = &self.inner;
+        let fill = |q: &[f64; 6], out: &mut [f64]| out.copy_from_slice(&pose_rows(&r.fk(q)));
+        let (flat, n, batched) = map_configs_deg(py, &q_deg, "q_deg", 16, FK_CHUNK, PARALLEL_MIN, 0.0, fill)?;
         if batched {
-            let ts: Vec<_> = py.detach(|| qs.iter().map(|q| r.fk(q)).collect());
-            Ok(poses_array(&ts).into_pyarray(py).into_any())
+            Ok(Array3::from_shape_vec((n, 4, 4), flat).expect("4x4 per pose").into_pyarray(py).into_any())
         } else {
-            Ok(pose_array(&r.fk(&qs[0])).into_pyarray(py).into_any())
+            Ok(Array2::from_shape_vec((4, 4), flat).expect("4x4").into_pyarray(py).into_any())
         }
     }
 
@@ -143,34 +150,42 @@ impl PyRobot {
         py: Python<'py>,
         poses_in: ArrayIn<'py>,
     ) -> PyResult<(Bound<'py, PyArray3<f64>>, Bound<'py, PyArray1<i64>>)> {
-        let (ts, batched) = poses(&poses_in, "poses")?;
-        if !batched {
-            return Err(PyValueError::new_err("ik_batch takes (N, 4, 4) poses; use ik for one (4, 4) pose"));
-        }
-        let r = &self.inner;
-        let solve = |t: &_| -> ([f64; 6 * MAX_BRANCHES], i64) {
-            let mut out = [f64::NAN; 6 * MAX_BRANCHES];
-            let mut k = 0;
-            for s in r.ik_raw(t).iter() {
-                if let Ok(q) = r.nearest_equivalent(&s.q, &s.q) {
-                    out[k * 6..k * 6 + 6].copy_from_slice(&q.map(f64::to_degrees));
-                    k += 1;
-                }
-            }
-            (out, k as i64)
+        let a = poses_in.as_array();
+        let n = match a.shape() {
+            [n, 4, 4] => *n,
+            [4, 4] => return Err(PyValueError::new_err("ik_batch takes (N, 4, 4) poses; use ik for one (4, 4) pose")),
+            s => return Err(PyValueError::new_err(format!("poses must have shape (4, 4) or (N, 4, 4), got {s:?}"))),
         };
-        let rows: Vec<([f64; 6 * MAX_BRANCHES], i64)> = guard(|| {
-            Ok(py.detach(|| {
-                if ts.len() >= PARALLEL_MIN {
-                    ts.par_iter().map(solve).collect()
-                } else {
-                    ts.iter().map(solve).collect()
+        let flat = row_major(&a);
+        let flat: &[f64] = &flat;
+        let solver = LimitedIk::new(&self.inner);
+        // Index of the first pose that is not a rigid transform (usize::MAX: none).
+        let first_bad = AtomicUsize::new(usize::MAX);
+        let fill = |first: usize, sols: &mut [f64], counts: &mut [i64]| {
+            let mut qs = [[f64::NAN; 6]; MAX_BRANCHES];
+            for (r, (out, count)) in sols.chunks_exact_mut(6 * MAX_BRANCHES).zip(counts.iter_mut()).enumerate() {
+                let i = first + r;
+                let Ok(t) = pose_from_rows(&flat[i * 16..i * 16 + 16]) else {
+                    first_bad.fetch_min(i, Ordering::Relaxed);
+                    continue;
+                };
+                let k = solver.solve(&t, &mut qs);
+                for (dst, q) in out.chunks_exact_mut(6).zip(&qs[..k]) {
+                    for (d, v) in dst.iter_mut().zip(q) {
+                        *d = v.to_degrees();
+                    }
                 }
-            }))
-        })?;
-        let counts: Vec<i64> = rows.iter().map(|r| r.1).collect();
-        let flat: Vec<f64> = rows.iter().flat_map(|r| r.0).collect();
-        let sols = Array3::from_shape_vec((ts.len(), MAX_BRANCHES, 6), flat).expect("8x6 per pose");
+                *count = k as i64;
+            }
+        };
+        let work = || guard(|| Ok(par_rows2(n, (6 * MAX_BRANCHES, 1), IK_CHUNK, PARALLEL_MIN, (f64::NAN, 0i64), fill)));
+        let (sols, counts) = if n >= PARALLEL_MIN { py.detach(work) } else { work() }?;
+        let bad = first_bad.into_inner();
+        if bad != usize::MAX {
+            let why = pose_from_rows(&flat[bad * 16..bad * 16 + 16]).expect_err("pose was rejected");
+            return Err(PyValueError::new_err(format!("poses[{bad}] is not a rigid transform: {why}")));
+        }
+        let sols = Array3::from_shape_vec((n, MAX_BRANCHES, 6), sols).expect("8x6 per pose");
         Ok((sols.into_pyarray(py), Array1::from_vec(counts).into_pyarray(py)))
     }
 

@@ -1,13 +1,12 @@
 //! `rpp.Scene`: a loaded, validated core `Scene` (SPEC §6) and its collision checker.
 
-use crate::convert::{configs_deg, ArrayIn};
+use crate::convert::{map_configs_deg, ArrayIn};
 use crate::errors::{guard, IntoPyResult};
 use crate::robot::PyRobot;
 use numpy::ndarray::Array1;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rayon::prelude::*;
 use rpp_core::collision::CollisionChecker;
 use rpp_core::scene::Scene;
 use rpp_core::RppError as CoreError;
@@ -16,6 +15,9 @@ use std::path::PathBuf;
 
 /// Below this many configurations a batch runs on the calling thread.
 const PARALLEL_MIN: usize = 1024;
+
+/// Configurations per Rayon task (~0.3 ms of collision checks).
+const CHUNK: usize = 2048;
 
 /// Planner settings a caller may override when loading a scene; each is copied into the core
 /// `Scene` and checked by `Scene::validate`, exactly as if the file had said it.
@@ -237,9 +239,9 @@ impl PyScene {
     /// Whether the arm touches an obstacle (SPEC §4): `(6,)` degrees → bool, `(N, 6)` → `(N,)` bool
     /// array (GIL released, spread over threads).
     fn collides<'py>(&self, py: Python<'py>, q_deg: ArrayIn<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let (qs, batched) = configs_deg(&q_deg, "q_deg")?;
         let c = &self.checker;
-        let out: Vec<bool> = guard(|| Ok(py.detach(|| map_batch(&qs, |q| c.collides(q)))))?;
+        let fill = |q: &[f64; 6], out: &mut [bool]| out[0] = c.collides(q);
+        let (out, _, batched) = map_configs_deg(py, &q_deg, "q_deg", 1, CHUNK, PARALLEL_MIN, false, fill)?;
         if batched {
             Ok(Array1::from_vec(out).into_pyarray(py).into_any())
         } else {
@@ -250,10 +252,11 @@ impl PyScene {
     /// Least surface distance between any link capsule and any obstacle, metres (negative when
     /// they overlap; inf with no obstacles): `(6,)` → float, `(N, 6)` → `(N,)` array.
     fn clearance<'py>(&self, py: Python<'py>, q_deg: ArrayIn<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let (qs, batched) = configs_deg(&q_deg, "q_deg")?;
         let c = &self.checker;
-        let least = |q: &[f64; 6]| c.clearance(q).iter().map(|l| l.clearance_m).fold(f64::INFINITY, f64::min);
-        let out: Vec<f64> = guard(|| Ok(py.detach(|| map_batch(&qs, least))))?;
+        let fill = |q: &[f64; 6], out: &mut [f64]| {
+            out[0] = c.clearance(q).iter().map(|l| l.clearance_m).fold(f64::INFINITY, f64::min);
+        };
+        let (out, _, batched) = map_configs_deg(py, &q_deg, "q_deg", 1, CHUNK, PARALLEL_MIN, f64::NAN, fill)?;
         if batched {
             Ok(Array1::from_vec(out).into_pyarray(py).into_any())
         } else {
@@ -273,14 +276,5 @@ impl PyScene {
             s.target,
             s.obstacles.len()
         )
-    }
-}
-
-/// Maps a batch, in parallel when it is large enough to pay for it; order is kept.
-fn map_batch<T: Send>(qs: &[[f64; 6]], f: impl Fn(&[f64; 6]) -> T + Sync + Send) -> Vec<T> {
-    if qs.len() >= PARALLEL_MIN {
-        qs.par_iter().map(f).collect()
-    } else {
-        qs.iter().map(f).collect()
     }
 }

@@ -1,0 +1,93 @@
+//! Batch plumbing: read a numpy batch in place, fill one fresh output buffer from Rayon workers.
+//!
+//! Why this shape: a batch call used to copy the input into a `Vec`, again into per-item structs,
+//! collect per-item rows and flatten them once more, with the output's pages first touched (and so
+//! zeroed by the kernel) on the calling thread. Here the input is borrowed when it is C-contiguous,
+//! each worker writes its own chunk of the single output buffer (page faults spread over the
+//! threads), and the buffer becomes the numpy array without a copy.
+
+use numpy::ndarray::ArrayViewD;
+use rayon::prelude::*;
+use std::borrow::Cow;
+use std::mem::MaybeUninit;
+
+/// The elements of an array in row-major order: borrowed when the array is C-contiguous (the usual
+/// float64 numpy array), copied otherwise (a transposed or strided view).
+pub fn row_major<'a>(a: &'a ArrayViewD<'_, f64>) -> Cow<'a, [f64]> {
+    match a.as_slice() {
+        Some(s) => Cow::Borrowed(s),
+        None => Cow::Owned(a.iter().copied().collect()),
+    }
+}
+
+/// A fresh `Vec` of `n * width` items: each chunk of `chunk` rows is set to `init`, then handed
+/// to `fill(first_row, rows)`. Chunks run on Rayon's pool when `n >= parallel_min`, else on the
+/// calling thread. Row `r` of the result is the one `fill` saw for `r`, whatever the thread count.
+pub fn par_rows<T, F>(n: usize, width: usize, chunk: usize, parallel_min: usize, init: T, fill: F) -> Vec<T>
+where
+    T: Copy + Send + Sync,
+    F: Fn(usize, &mut [T]) + Sync + Send,
+{
+    let len = n * width;
+    let step = chunk.max(1) * width.max(1);
+    let mut buf: Vec<T> = Vec::with_capacity(len);
+    let run = |(c, part): (usize, &mut [MaybeUninit<T>])| fill(c * chunk.max(1), init_slice(part, init));
+    let spare = &mut buf.spare_capacity_mut()[..len];
+    if n >= parallel_min {
+        spare.par_chunks_mut(step).enumerate().for_each(run);
+    } else {
+        spare.chunks_mut(step).enumerate().for_each(run);
+    }
+    // SAFETY: the chunks cover `spare[..len]` and `run` initialised each of them (a panic in `fill`
+    // unwinds past this line, dropping `buf` with length 0).
+    unsafe { buf.set_len(len) };
+    buf
+}
+
+/// [`par_rows`] with two outputs of `widths.0` and `widths.1` items per row (e.g. IK solutions and
+/// their counts), filled together by `fill(first_row, rows_a, rows_b)`.
+pub fn par_rows2<T, U, F>(
+    n: usize,
+    widths: (usize, usize),
+    chunk: usize,
+    parallel_min: usize,
+    init: (T, U),
+    fill: F,
+) -> (Vec<T>, Vec<U>)
+where
+    T: Copy + Send + Sync,
+    U: Copy + Send + Sync,
+    F: Fn(usize, &mut [T], &mut [U]) + Sync + Send,
+{
+    let chunk = chunk.max(1);
+    let (wa, wb) = (widths.0.max(1), widths.1.max(1));
+    let (mut a, mut b): (Vec<T>, Vec<U>) = (Vec::with_capacity(n * wa), Vec::with_capacity(n * wb));
+    let run = |(c, (pa, pb)): (usize, (&mut [MaybeUninit<T>], &mut [MaybeUninit<U>]))| {
+        let pa = init_slice(pa, init.0);
+        let pb = init_slice(pb, init.1);
+        fill(c * chunk, pa, pb);
+    };
+    let sa = &mut a.spare_capacity_mut()[..n * wa];
+    let sb = &mut b.spare_capacity_mut()[..n * wb];
+    // Both split into ceil(n / chunk) chunks of `chunk` rows (the last one shorter), so they pair up.
+    if n >= parallel_min {
+        sa.par_chunks_mut(chunk * wa).zip(sb.par_chunks_mut(chunk * wb)).enumerate().for_each(run);
+    } else {
+        sa.chunks_mut(chunk * wa).zip(sb.chunks_mut(chunk * wb)).enumerate().for_each(run);
+    }
+    // SAFETY: the chunks cover both spare regions and `run` initialised each of them.
+    unsafe {
+        a.set_len(n * wa);
+        b.set_len(n * wb);
+    }
+    (a, b)
+}
+
+/// Sets every element of `part` to `init` and returns it as initialised.
+fn init_slice<T: Copy>(part: &mut [MaybeUninit<T>], init: T) -> &mut [T] {
+    for v in part.iter_mut() {
+        v.write(init);
+    }
+    // SAFETY: every element was initialised just above, and `MaybeUninit<T>` has the layout of `T`.
+    unsafe { &mut *(part as *mut [MaybeUninit<T>] as *mut [T]) }
+}
