@@ -7,12 +7,15 @@
 //! touching it. The safety factor `k` lengthens every segment about its start point, as eq. 9's `k`
 //! is meant to ("length correction"), instead of scaling the distance.
 //!
-//! Hot path: [`CollisionChecker::collides`] / [`CollisionChecker::first_contact`] run their own
-//! forward kinematics (positions and the two `x` axes the segments need, five `sin_cos`), keep the
-//! segments in a fixed array and test spheres stored as structure-of-arrays blocks of four, each
-//! block behind an axis-aligned bounding box. They do not allocate.
+//! Hot path: [`CollisionChecker::collides`] / [`CollisionChecker::first_contact`] take the joint
+//! origins from the kinematics' reduced chain (`Robot::chain`: rotation matrices, five fast
+//! `sin_cos`, no orientation of the end-effector), which the configuration check of
+//! [`crate::motion::check_configuration`] shares with its `|det J|`. Each capsule is built only when
+//! the ones before it are free, and tested against spheres stored as structure-of-arrays blocks of
+//! four, each block behind an axis-aligned bounding box. They do not allocate.
 
 use crate::error::{Result, RppError};
+use crate::kinematics::fk::{Chain, M2, M3, O1, O2, O3, O4, O5, O6};
 use crate::robot::Robot;
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use parry3d_f64::query;
@@ -228,17 +231,7 @@ impl CollisionWorld {
     }
 }
 
-/// Index of each point of the chain in [`ChainPoints`].
-const O1: u8 = 0;
-const O2: u8 = 1;
-const O3: u8 = 2;
-const O4: u8 = 3;
-const O5: u8 = 4;
-const O6: u8 = 5;
-const M2: u8 = 6;
-const M3: u8 = 7;
-
-/// `O1..O6, M2, M3` at one configuration.
+/// `O1..O6, M2, M3` at one configuration (the points of [`Chain`]).
 type ChainPoints = [Vector3<f64>; 8];
 
 /// One centre segment of a model: start point, end point, the link it envelops, its label.
@@ -345,12 +338,6 @@ pub struct CollisionChecker {
     world: CollisionWorld,
     model: CollisionModel,
     safety_factor: f64,
-    /// DH constants, in the order the hot forward kinematics reads them.
-    cos_alpha: [f64; 6],
-    sin_alpha: [f64; 6],
-    a: [f64; 6],
-    d: [f64; 6],
-    offset: [f64; 6],
     /// The model's segments, zero-length ones dropped.
     segments: [SegmentDef; MAX_SEGMENTS],
     segment_radius: [f64; MAX_SEGMENTS],
@@ -365,13 +352,7 @@ impl CollisionChecker {
         if !(safety_factor.is_finite() && safety_factor >= 1.0) {
             return Err(RppError::InvalidInput(format!("safety_factor must be finite and >= 1, got {safety_factor}")));
         }
-        let j = robot.joints();
         let mut c = CollisionChecker {
-            cos_alpha: std::array::from_fn(|i| j[i].alpha.cos()),
-            sin_alpha: std::array::from_fn(|i| j[i].alpha.sin()),
-            a: std::array::from_fn(|i| j[i].a),
-            d: std::array::from_fn(|i| j[i].d),
-            offset: std::array::from_fn(|i| j[i].offset),
             segments: [FULL_SEGMENTS[0]; MAX_SEGMENTS],
             segment_radius: [0.0; MAX_SEGMENTS],
             segment_inv_len2: [1.0; MAX_SEGMENTS],
@@ -383,7 +364,7 @@ impl CollisionChecker {
         };
         // Segment lengths are constants of the DH table (|O_i O_{i+1}| = sqrt(a^2 + d^2), |O_i M_i| = |a_i|,
         // |M_i O_{i+1}| = |d_{i+1}|), so which ones are zero is decided once, at any configuration.
-        let pts = c.chain_points(&[0.0; 6]);
+        let pts = c.robot.chain(&[0.0; 6]).pts;
         let defs: &[SegmentDef] = match model {
             CollisionModel::Full => &FULL_SEGMENTS,
             CollisionModel::Paper => &PAPER_SEGMENTS,
@@ -417,48 +398,15 @@ impl CollisionChecker {
         self.safety_factor
     }
 
-    /// `O1..O6, M2, M3` at `q`: the modified-DH chain of SPEC §2 with rotation matrices, only as far as
-    /// the segments need it (`O6` does not depend on `q6`, so five `sin_cos`).
-    #[inline]
-    fn chain_points(&self, q: &[f64; 6]) -> ChainPoints {
-        // The five angles first, independent of each other, so their evaluation overlaps.
-        let mut sc = [(0.0, 1.0); 5];
-        for (i, v) in sc.iter_mut().enumerate() {
-            *v = fast_sin_cos(q[i] + self.offset[i]);
-        }
-        let mut pts = [Vector3::zeros(); 8];
-        // Columns x, y, z of the rotation of frame i (frame 0 = world) and its origin.
-        let (mut x, mut y, mut z) = (Vector3::x(), Vector3::y(), Vector3::z());
-        let mut p = Vector3::zeros();
-        for i in 0..6 {
-            // T(i -> i+1) = RotX(alpha) TransX(a) RotZ(theta) TransZ(d): first along x_i by a (this point
-            // is M_i), then rotate, then along z_{i+1} by d.
-            let m = p + x * self.a[i];
-            if i == 2 {
-                pts[M2 as usize] = m;
-            } else if i == 3 {
-                pts[M3 as usize] = m;
-            }
-            let (ca, sa) = (self.cos_alpha[i], self.sin_alpha[i]);
-            let u = y * ca + z * sa;
-            let z_next = z * ca - y * sa;
-            p = m + z_next * self.d[i];
-            pts[i] = p;
-            if i < 5 {
-                let (s, c) = sc[i];
-                let x_next = x * c + u * s;
-                y = u * c - x * s;
-                x = x_next;
-                z = z_next;
-            }
-        }
-        pts
-    }
-
     /// The model's segments at `q`, safety factor applied, in a fixed array.
     #[inline]
     fn hot_segments(&self, q: &[f64; 6]) -> ([HotSegment; MAX_SEGMENTS], usize) {
-        let pts = self.chain_points(q);
+        self.hot_segments_at(&self.robot.chain(q).pts)
+    }
+
+    /// The model's segments on chain points already computed.
+    #[inline]
+    fn hot_segments_at(&self, pts: &ChainPoints) -> ([HotSegment; MAX_SEGMENTS], usize) {
         let mut out = [HotSegment {
             a: Vector3::zeros(),
             d: Vector3::x(),
@@ -469,22 +417,28 @@ impl CollisionChecker {
             def: FULL_SEGMENTS[0],
         }; MAX_SEGMENTS];
         for (k, hs) in out.iter_mut().enumerate().take(self.n_segments) {
-            let def = self.segments[k];
-            let a = pts[def.start as usize];
-            let d = (pts[def.end as usize] - a) * self.safety_factor;
-            let r = self.segment_radius[k];
-            let b = a + d;
-            *hs = HotSegment {
-                a,
-                d,
-                inv_len2: self.segment_inv_len2[k],
-                radius: r,
-                lo: [a.x.min(b.x) - r, a.y.min(b.y) - r, a.z.min(b.z) - r],
-                hi: [a.x.max(b.x) + r, a.y.max(b.y) + r, a.z.max(b.z) + r],
-                def,
-            };
+            *hs = self.hot_segment(pts, k);
         }
         (out, self.n_segments)
+    }
+
+    /// Segment `k` of the model on chain points `pts`, safety factor applied.
+    #[inline(always)]
+    fn hot_segment(&self, pts: &ChainPoints, k: usize) -> HotSegment {
+        let def = self.segments[k];
+        let a = pts[def.start as usize];
+        let d = (pts[def.end as usize] - a) * self.safety_factor;
+        let r = self.segment_radius[k];
+        let b = a + d;
+        HotSegment {
+            a,
+            d,
+            inv_len2: self.segment_inv_len2[k],
+            radius: r,
+            lo: [a.x.min(b.x) - r, a.y.min(b.y) - r, a.z.min(b.z) - r],
+            hi: [a.x.max(b.x) + r, a.y.max(b.y) + r, a.z.max(b.z) + r],
+            def,
+        }
     }
 
     /// The capsules at `q` (zero-length segments dropped).
@@ -509,21 +463,33 @@ impl CollisionChecker {
     ///
     /// A non-finite `q` never passes as free: its NaN distances count as touching.
     pub fn first_contact(&self, q: &[f64; 6]) -> Option<Contact> {
-        self.first_contact_in(&self.envelope(q))
+        self.first_contact_chain(&self.robot.chain(q))
+    }
+
+    /// [`CollisionChecker::first_contact`] on the chain of the configuration, already computed (for
+    /// the singularity test): each capsule is built only when the ones before it are free.
+    #[inline]
+    pub(crate) fn first_contact_chain(&self, chain: &Chain) -> Option<Contact> {
+        (0..self.n_segments).find_map(|k| self.segment_contact(&self.hot_segment(&chain.pts, k)))
     }
 
     /// [`CollisionChecker::first_contact`] on an envelope already computed (the distance half of a
     /// configuration check).
     pub fn first_contact_in(&self, envelope: &Envelope) -> Option<Contact> {
-        for s in &envelope.segments[..envelope.len] {
-            let sphere = self.first_sphere(s);
-            let limit = sphere.unwrap_or(usize::MAX);
-            let boxed = self.world.boxes.iter().take_while(|b| b.index < limit).find(|b| box_touches(s, b));
-            if let Some(obstacle) = boxed.map(|b| b.index).or(sphere) {
-                return Some(Contact { label: s.def.label, link: s.def.link as usize, obstacle });
-            }
-        }
-        None
+        envelope.segments[..envelope.len].iter().find_map(|s| self.segment_contact(s))
+    }
+
+    /// The first obstacle (scene order) touching capsule `s`, as a contact.
+    #[inline(always)]
+    fn segment_contact(&self, s: &HotSegment) -> Option<Contact> {
+        let sphere = self.first_sphere(s);
+        let limit = sphere.unwrap_or(usize::MAX);
+        let boxed = self.world.boxes.iter().take_while(|b| b.index < limit).find(|b| box_touches(s, b));
+        boxed.map(|b| b.index).or(sphere).map(|obstacle| Contact {
+            label: s.def.label,
+            link: s.def.link as usize,
+            obstacle,
+        })
     }
 
     /// Scene index of the first sphere touching capsule `s`.
@@ -597,53 +563,6 @@ impl CollisionChecker {
     }
 }
 
-/// `(sin x, cos x)` within about 1 ulp, several times faster than `f64::sin_cos` (two libm calls),
-/// which would otherwise dominate a configuration check. Reduction by multiples of π/2 with the
-/// two-part constant of fdlibm (`PIO2_HI` has 33 significant bits, so `n * PIO2_HI` is exact for the
-/// small `n` of joint angles), then fdlibm's minimax kernels on [-π/4, π/4]. Outside ±2^20 (never a
-/// joint angle) and for non-finite input it defers to the standard library.
-// The fdlibm constants are kept digit for digit as published.
-#[allow(clippy::excessive_precision)]
-#[inline]
-fn fast_sin_cos(x: f64) -> (f64, f64) {
-    const PIO2_HI: f64 = 1.570_796_326_734_125_614_17e+00;
-    const PIO2_LO: f64 = 6.077_100_506_506_192_249_32e-11;
-    const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
-    const S1: f64 = -1.666_666_666_666_663_243_48e-01;
-    const S2: f64 = 8.333_333_333_322_489_461_24e-03;
-    const S3: f64 = -1.984_126_982_985_794_931_34e-04;
-    const S4: f64 = 2.755_731_370_707_006_767_89e-06;
-    const S5: f64 = -2.505_076_025_340_686_341_95e-08;
-    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
-    const C1: f64 = 4.166_666_666_666_660_190_37e-02;
-    const C2: f64 = -1.388_888_888_887_410_957_49e-03;
-    const C3: f64 = 2.480_158_728_947_672_941_78e-05;
-    const C4: f64 = -2.755_731_435_139_066_330_35e-07;
-    const C5: f64 = 2.087_572_321_298_174_827_90e-09;
-    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
-    if x.is_nan() || x.abs() >= 1_048_576.0 {
-        return x.sin_cos();
-    }
-    // Round to nearest by the 1.5 * 2^52 trick: `f64::round` is a libm call on baseline x86-64.
-    const SHIFT: f64 = 6_755_399_441_055_744.0;
-    let n = (x * INV_PIO2 + SHIFT) - SHIFT;
-    let r = (x - n * PIO2_HI) - n * PIO2_LO;
-    let z = r * r;
-    let w = z * z;
-    let sr = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
-    let sin_r = r + z * r * (S1 + z * sr);
-    let cr = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
-    let hz = 0.5 * z;
-    let one_minus = 1.0 - hz;
-    let cos_r = one_minus + (((1.0 - one_minus) - hz) + z * cr);
-    // Quadrant n mod 4: 0 (s, c), 1 (c, -s), 2 (-s, -c), 3 (-c, s); selects rather than a jump table.
-    let quadrant = (n as i64) & 3;
-    let (s, c) = if quadrant & 1 == 0 { (sin_r, cos_r) } else { (cos_r, sin_r) };
-    let s = if quadrant & 2 == 0 { s } else { -s };
-    let c = if (quadrant + 1) & 2 == 0 { c } else { -c };
-    (s, c)
-}
-
 /// Whether capsule `s` touches box `b` (parry; GJK, so "exactly touching" holds to its tolerance).
 fn box_touches(s: &HotSegment, b: &BoxObstacle) -> bool {
     // Parry's support-map queries misbehave on NaN; a NaN capsule is treated as touching.
@@ -678,32 +597,12 @@ mod tests {
     use crate::presets::paper_6dof;
 
     #[test]
-    fn fast_sin_cos_matches_std() {
-        // Dense over the joint range and beyond (±4π covers ±360° plus offsets), and the quadrant seams.
-        let mut worst: f64 = 0.0;
-        for i in -2_000_000..=2_000_000 {
-            let x = i as f64 * (4.0 * std::f64::consts::PI / 2_000_000.0) + 1e-7 * (i % 7) as f64;
-            let (s, c) = fast_sin_cos(x);
-            worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
-        }
-        assert!(worst < 4e-16, "worst error {worst:e}");
-        for k in -8..=8 {
-            let x = k as f64 * std::f64::consts::FRAC_PI_4;
-            let (s, c) = fast_sin_cos(x);
-            assert!((s - x.sin()).abs() < 4e-16 && (c - x.cos()).abs() < 4e-16, "{x}");
-        }
-        let (s, c) = fast_sin_cos(f64::NAN);
-        assert!(s.is_nan() && c.is_nan());
-        assert_eq!(fast_sin_cos(3e7), 3e7f64.sin_cos());
-    }
-
-    #[test]
     fn hot_chain_matches_frames() {
         let robot = paper_6dof();
         let c = CollisionChecker::new(robot.clone(), CollisionWorld::default(), CollisionModel::Full, 1.0).unwrap();
         let q = [0.3, -1.1, 2.0, 0.7, -0.4, 1.9];
         let f = robot.frames(&q);
-        let pts = c.chain_points(&q);
+        let pts = c.robot.chain(&q).pts;
         for i in 0..6 {
             assert!((pts[i] - f[i + 1].translation.vector).norm() < 1e-12, "O{}", i + 1);
         }

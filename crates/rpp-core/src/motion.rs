@@ -107,7 +107,9 @@ const MAX_INTERVALS: usize = 100_000;
 
 /// Limits, then `|det J| > ε`, then collision, at one configuration.
 ///
-/// A non-finite joint value counts as out of its limits.
+/// A non-finite joint value counts as out of its limits. The same as testing
+/// [`crate::robot::Robot::first_limit_violation`], [`crate::robot::Robot::jacobian_det`] and
+/// [`CollisionChecker::first_contact`] in turn, with one forward-kinematics pass for the last two.
 pub fn check_configuration(checker: &CollisionChecker, q: &[f64; 6], eps: f64) -> Result<(), Rejection> {
     let robot = checker.robot();
     let non_finite = q.iter().position(|v| !v.is_finite());
@@ -118,12 +120,15 @@ pub fn check_configuration(checker: &CollisionChecker, q: &[f64; 6], eps: f64) -
     } {
         return Err(Rejection::Limits { joint: j as u8 + 1 });
     }
+    // One forward-kinematics pass serves both tests: the joint origins and axes give `det J` (closed
+    // form, see `kinematics::jacobian`) and the capsules.
+    let chain = robot.chain(q);
     // A NaN determinant is singular, not valid.
-    let det = robot.jacobian_det(q).abs();
+    let det = robot.jacobian_det_from_chain(&chain).abs();
     if det.is_nan() || det <= eps {
         return Err(Rejection::Singular);
     }
-    match checker.first_contact(q) {
+    match checker.first_contact_chain(&chain) {
         Some(c) => Err(Rejection::Collision { label: c.label, obstacle: c.obstacle }),
         None => Ok(()),
     }
@@ -219,12 +224,27 @@ pub fn cartesian_motion(
     to: &Isometry3<f64>,
 ) -> Result<Vec<[f64; 6]>, Rejection> {
     check_configuration(checker, q_from, params.singularity_eps)?;
+    cartesian_motion_from_valid(checker, params, from, q_from, to)
+}
+
+/// [`cartesian_motion`] without the check of `q_from`, for a caller that has already passed `q_from`
+/// through [`check_configuration`] with the same checker and `params.singularity_eps` (a node of the
+/// plan, checked when it was admitted). Under that precondition the result is identical; without it
+/// an invalid `q_from` is returned as the first sample instead of being rejected.
+pub fn cartesian_motion_from_valid(
+    checker: &CollisionChecker,
+    params: &MotionParams,
+    from: &Isometry3<f64>,
+    q_from: &[f64; 6],
+    to: &Isometry3<f64>,
+) -> Result<Vec<[f64; 6]>, Rejection> {
     let len = (to.translation.vector - from.translation.vector).norm();
-    let angle = relative_rotation(&from.rotation, &to.rotation).map_or(0.0, |(_, a)| a);
+    let rotation = relative_rotation(&from.rotation, &to.rotation);
+    let angle = rotation.map_or(0.0, |(_, a)| a);
     let n = intervals(len / params.step_m).max(intervals(angle / params.max_joint_step));
     let mut out = Vec::with_capacity(n + 1);
     out.push(*q_from);
-    let mut tracker = Tracker { checker, params, from, to, out };
+    let mut tracker = Tracker { checker, params, from, to, rotation, out };
     for i in 1..=n {
         let s0 = (i - 1) as f64 / n as f64;
         let s1 = if i == n { 1.0 } else { i as f64 / n as f64 };
@@ -239,14 +259,28 @@ struct Tracker<'a> {
     params: &'a MotionParams,
     from: &'a Isometry3<f64>,
     to: &'a Isometry3<f64>,
+    /// `relative_rotation(from, to)`, computed once for every sample.
+    rotation: Option<(Unit<Vector3<f64>>, f64)>,
     out: Vec<[f64; 6]>,
 }
 
 impl Tracker<'_> {
+    /// Pose at fraction `s` in [0, 1): [`interpolate_pose`] with the rotation computed once.
+    fn pose(&self, s: f64) -> Isometry3<f64> {
+        let pf = self.from.translation.vector;
+        let pt = self.to.translation.vector;
+        let p = pf + (pt - pf) * s;
+        let rot = match self.rotation {
+            None => self.from.rotation,
+            Some((axis, angle)) => self.from.rotation * UnitQuaternion::from_axis_angle(&axis, s * angle),
+        };
+        Isometry3::from_parts(Translation3::from(p), rot)
+    }
+
     /// Extends the motion from the sample at `s0` (the last one) to `s1`, halving on jumps.
     fn interval(&mut self, s0: f64, s1: f64, halvings: u32) -> Result<(), Rejection> {
         let prev = *self.out.last().expect("the first sample is q_from");
-        let pose = if s1 == 1.0 { *self.to } else { interpolate_pose(self.from, self.to, s1) };
+        let pose = if s1 == 1.0 { *self.to } else { self.pose(s1) };
         let q = continue_branch(self.checker, &pose, &prev).ok_or(Rejection::NoIk)?;
         if max_step(&prev, &q) > self.params.max_joint_step {
             if halvings >= MAX_HALVINGS {
@@ -349,6 +383,42 @@ mod tests {
         let (axis, angle) = relative_rotation(&UnitQuaternion::identity(), &q(Vector3::x(), 1.5 * PI)).unwrap();
         assert!((angle - PI / 2.0).abs() < 1e-12 && (axis.x + 1.0).abs() < 1e-12);
         assert!(relative_rotation(&q(Vector3::y(), 0.3), &q(Vector3::y(), 0.3)).is_none());
+    }
+
+    #[test]
+    fn tracker_poses_are_interpolate_pose_bit_for_bit() {
+        // The tracker computes the relative rotation once; its samples must be the very poses
+        // `interpolate_pose` gives, including at a half turn and without rotation.
+        let checker = CollisionChecker::new(
+            crate::presets::paper_6dof(),
+            crate::collision::CollisionWorld::default(),
+            crate::collision::CollisionModel::Full,
+            1.0,
+        )
+        .unwrap();
+        let params = MotionParams::default();
+        let a = pose_from_xyz_rpy([1.0, 2.0, 3.0], [0.1, 0.2, 0.3]);
+        let ends = [
+            pose_from_xyz_rpy([-1.0, 0.0, 5.0], [0.5, -0.4, 1.3]),
+            a * Isometry3::from_parts(Translation3::new(0.3, 0.0, 0.0), q(Vector3::z(), PI)),
+            Translation3::new(0.0, 0.5, 0.0) * a,
+        ];
+        for b in &ends {
+            let tracker = Tracker {
+                checker: &checker,
+                params: &params,
+                from: &a,
+                to: b,
+                rotation: relative_rotation(&a.rotation, &b.rotation),
+                out: Vec::new(),
+            };
+            for k in 0..64 {
+                let s = k as f64 / 64.0 + 1e-3 * (k % 3) as f64;
+                let (x, y) = (tracker.pose(s), interpolate_pose(&a, b, s));
+                assert_eq!(x.translation, y.translation);
+                assert_eq!(x.rotation.coords, y.rotation.coords, "s = {s}");
+            }
+        }
     }
 
     #[test]

@@ -529,3 +529,30 @@ fn checker_is_shareable_across_threads() {
     let there = std::thread::scope(|s| s.spawn(|| c.first_contact(&q)).join().unwrap());
     assert_eq!(here, there);
 }
+
+#[test]
+fn first_contact_equals_the_envelope_path_with_spheres_and_boxes() {
+    // `first_contact` builds each capsule only when needed; it must give exactly what testing the whole
+    // envelope gives (the same capsules, scene order across spheres and boxes), on both models, with a
+    // safety factor.
+    let mut obs = obstacle_set_1();
+    obs.insert(3, cube(-4.0, -1.0, 0.5, 0.4));
+    obs.push(cube(2.0, 1.0, -1.0, 0.6));
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut kinds = std::collections::BTreeSet::new();
+    for (model, k) in [(CollisionModel::Full, 1.0), (CollisionModel::Paper, 1.3)] {
+        let c = checker(obs.clone(), model, k);
+        let mut hits = 0;
+        for _ in 0..3000 {
+            let q = random_q(&mut rng);
+            let got = c.first_contact(&q);
+            assert_eq!(got, c.first_contact_in(&c.envelope(&q)), "{q:?}");
+            if let Some(g) = got {
+                hits += 1;
+                kinds.insert((g.label, matches!(obs[g.obstacle], Obstacle::Box { .. })));
+            }
+        }
+        assert!(hits > 300 && hits < 2700, "{model:?}: {hits} of 3000 collide");
+    }
+    assert!(kinds.iter().any(|k| k.1) && kinds.len() >= 5, "contacts seen: {kinds:?}");
+}

@@ -472,6 +472,88 @@ fn nearest_equivalent_picks_the_closest_admissible() {
     assert!((e[2] - 40f64.to_radians()).abs() < 1e-12);
 }
 
+/// The closed-form `det J` (`Robot::jacobian_det`) against the LU determinant of the Jacobian built
+/// column by column from the frames (`Robot::jacobian`): equal to 1e-9 relative. The floor `1e-15 L³`
+/// (L = sum of |a|, |d|) is the LU's own rounding, which dominates only at a near-singular q.
+fn det_matches_lu(r: &Robot, q: &[f64; 6]) -> Result<(), TestCaseError> {
+    let fast = r.jacobian_det(q);
+    let lu = r.jacobian(q).determinant();
+    let tol = 1e-9 * lu.abs() + 1e-15 * scale(r).powi(3);
+    prop_assert!((fast - lu).abs() <= tol, "{}: det J = {fast:e} (closed form) vs {lu:e} (LU) at {q:?}", r.name());
+    Ok(())
+}
+
+/// Tables of both families with every sign flipped, offsets, oblique wrist twists and a tool (which
+/// must not change the determinant).
+fn general_tables() -> Vec<Robot> {
+    let tool = Isometry3::new(Vector3::new(0.01, -0.02, 0.15), Vector3::new(0.3, -0.2, 0.1));
+    let ur = [
+        DhJoint::from_deg(-90.0, 0.2, 0.3, 10.0, -180.0, 180.0),
+        DhJoint::from_deg(-90.0, -0.1, 0.25, -20.0, -180.0, 180.0),
+        DhJoint::from_deg(180.0, 0.9, -0.1, 30.0, -180.0, 180.0),
+        DhJoint::from_deg(0.0, -0.7, 0.15, 5.0, -180.0, 180.0),
+        DhJoint::from_deg(-90.0, 0.12, -0.11, -40.0, -180.0, 180.0),
+        DhJoint::from_deg(90.0, 0.0, -0.09, 60.0, -180.0, 180.0),
+    ];
+    let mut ur_flip = ur;
+    ur_flip[3].alpha = PI; // z4 = -z3: the sign s3 s4 of the closed form.
+    let sw = [
+        DhJoint::from_deg(90.0, 0.1, 0.4, -15.0, -180.0, 180.0),
+        DhJoint::from_deg(90.0, 0.15, -0.05, 25.0, -180.0, 180.0),
+        DhJoint::from_deg(180.0, -0.6, 0.12, -35.0, -180.0, 180.0),
+        DhJoint::from_deg(90.0, -0.08, -0.55, 45.0, -180.0, 180.0),
+        DhJoint::from_deg(-90.0, 0.0, 0.0, 12.0, -180.0, 180.0),
+        DhJoint::from_deg(90.0, 0.0, 0.1, -70.0, -180.0, 180.0),
+    ];
+    let mut sw_oblique = sw;
+    sw_oblique[4].alpha = 60f64.to_radians();
+    sw_oblique[5].alpha = -75f64.to_radians();
+    let mut ur_oblique = *paper_6dof().joints();
+    ur_oblique[4].alpha = 70f64.to_radians();
+    ur_oblique[5].alpha = 120f64.to_radians();
+    let out = vec![
+        Robot::new("ur-signs", ur, 0.05, [1.0; 6]).unwrap().with_tool(tool).unwrap(),
+        Robot::new("ur-flip", ur_flip, 0.05, [1.0; 6]).unwrap(),
+        Robot::new("sw-signs", sw, 0.05, [1.0; 6]).unwrap().with_tool(tool).unwrap(),
+        Robot::new("sw-oblique", sw_oblique, 0.05, [1.0; 6]).unwrap(),
+        Robot::new("ur-oblique", ur_oblique, 0.05, [1.0; 6]).unwrap(),
+        paper_6dof().with_tool(tool).unwrap(),
+    ];
+    let families: Vec<_> = out.iter().map(|r| r.family()).collect();
+    assert_eq!(families.iter().filter(|f| **f == IkFamily::SphericalWrist).count(), 2, "{families:?}");
+    out
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: CASES, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn jacobian_det_closed_form_paper(q in limits_strategy(&paper_6dof())) {
+        det_matches_lu(&paper_6dof(), &q)?;
+    }
+
+    #[test]
+    fn jacobian_det_closed_form_ur5e(q in limits_strategy(&ur5e())) {
+        det_matches_lu(&ur5e(), &q)?;
+    }
+
+    #[test]
+    fn jacobian_det_closed_form_puma560(q in limits_strategy(&puma560())) {
+        det_matches_lu(&puma560(), &q)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2_000, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn jacobian_det_closed_form_general_tables(q in prop::array::uniform6(-PI..PI)) {
+        for r in general_tables() {
+            det_matches_lu(&r, &q)?;
+        }
+    }
+}
+
 #[test]
 fn jacobian_det_vanishes_at_singularities() {
     let r = paper_6dof();

@@ -5,9 +5,11 @@
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rpp_core::collision::{CollisionChecker, CollisionModel, CollisionWorld, Obstacle};
 use rpp_core::motion::{
-    cartesian_motion, check_configuration, interpolate_pose, joint_motion, Interpolation, MotionParams, Rejection,
+    cartesian_motion, cartesian_motion_from_valid, check_configuration, interpolate_pose, joint_motion, Interpolation,
+    MotionParams, Rejection,
 };
-use rpp_core::presets::paper_6dof;
+use rpp_core::presets::{paper_6dof, puma560, ur5e};
+use rpp_core::Robot;
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
@@ -78,6 +80,83 @@ fn configuration_checks_run_in_spec_order() {
     let det = paper_6dof().jacobian_det(&q_col).abs();
     assert!(det > 1e-6, "q5 = 0.5 is away from the wrist singularity ({det})");
     assert_eq!(check_configuration(&cw, &q_col, 1e-9), Err(Rejection::Collision { label: "O2->M2", obstacle: 0 }));
+}
+
+/// The paper's obstacle set 1 (§4.1), radius 0.3, and a box among the spheres.
+fn set_1_and_a_box() -> Vec<Obstacle> {
+    let mut out: Vec<Obstacle> = (-5..=3)
+        .map(|z| Obstacle::Sphere { center: Point3::new(0.0, 2.0, z as f64), radius: 0.3 })
+        .chain((-5..=-1).map(|z| Obstacle::Sphere { center: Point3::new(0.0, 3.0, z as f64), radius: 0.3 }))
+        .collect();
+    out.insert(5, Obstacle::Box { center: Point3::new(-3.0, -2.0, 0.0), half_extents: Vector3::new(0.5, 0.4, 0.6) });
+    out
+}
+
+/// Deterministic uniform draws in [lo, hi] (an LCG, so the test needs no RNG crate).
+fn uniform(state: &mut u64, lo: f64, hi: f64) -> f64 {
+    *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    lo + (hi - lo) * ((*state >> 11) as f64 / (1u64 << 53) as f64)
+}
+
+#[test]
+fn configuration_check_equals_the_three_tests_in_turn() {
+    // The check shares one forward-kinematics pass and uses the closed-form det J; the reference runs
+    // the three public tests separately, with the LU determinant of the Jacobian built from the frames.
+    // ε is set per arm so that a fair share of the random configurations is singular.
+    for (robot, eps) in [(paper_6dof(), 5.0), (ur5e(), 1e-3), (puma560(), 1e-3)] {
+        let scale: f64 = robot.joints().iter().map(|j| j.a.abs() + j.d.abs()).sum();
+        let obstacles: Vec<Obstacle> = set_1_and_a_box()
+            .into_iter()
+            .map(|o| match o {
+                // Scale the scene to the arm (the paper arm is ~15 m long, the others ~1.5 m).
+                Obstacle::Sphere { center, radius } => {
+                    let f = scale / 15.0;
+                    Obstacle::Sphere { center: center * f, radius: radius * f }
+                }
+                Obstacle::Box { center, half_extents } => {
+                    let f = scale / 15.0;
+                    Obstacle::Box { center: center * f, half_extents: half_extents * f }
+                }
+            })
+            .collect();
+        let r = 0.5 * scale / 15.0;
+        let robot: Robot = robot.with_link_radius(r).unwrap();
+        let c =
+            CollisionChecker::new(robot.clone(), CollisionWorld::new(obstacles).unwrap(), CollisionModel::Full, 1.0)
+                .unwrap();
+        let mut seen = std::collections::BTreeMap::new();
+        let mut state = 7u64;
+        for _ in 0..5000 {
+            // 10% beyond the limits on each side, so that the limits test is exercised too.
+            let q: [f64; 6] = std::array::from_fn(|i| {
+                let j = robot.joints()[i];
+                let m = 0.1 * (j.max - j.min);
+                uniform(&mut state, j.min - m, j.max + m)
+            });
+            let reference = if let Some(j) = robot.first_limit_violation(&q) {
+                Err(Rejection::Limits { joint: j as u8 + 1 })
+            } else if robot.jacobian(&q).determinant().abs() <= eps {
+                Err(Rejection::Singular)
+            } else if let Some(k) = c.first_contact(&q) {
+                Err(Rejection::Collision { label: k.label, obstacle: k.obstacle })
+            } else {
+                Ok(())
+            };
+            let got = check_configuration(&c, &q, eps);
+            assert_eq!(got, reference, "{} at {q:?}", robot.name());
+            let kind = match got {
+                Ok(()) => "ok",
+                Err(Rejection::Limits { .. }) => "limits",
+                Err(Rejection::Singular) => "singular",
+                Err(Rejection::Collision { .. }) => "collision",
+                Err(_) => "other",
+            };
+            *seen.entry(kind).or_insert(0) += 1;
+        }
+        for kind in ["ok", "limits", "singular", "collision"] {
+            assert!(seen.get(kind).copied().unwrap_or(0) >= 50, "{}: {seen:?}", robot.name());
+        }
+    }
 }
 
 // ---- interpolate_pose ----
@@ -252,6 +331,45 @@ fn out_of_reach_is_no_ik_and_a_bad_start_is_reported() {
     let mut bad = Q0;
     bad[2] = 170.0 * DEG;
     assert_eq!(cartesian_motion(&c, &one, &c.robot().fk(&bad), &bad, &to), Err(Rejection::Limits { joint: 3 }));
+}
+
+#[test]
+fn motion_from_a_valid_start_is_identical() {
+    // For a start that passes the configuration check, skipping that check changes nothing: same
+    // samples bit for bit, same rejection. Random 1.5 m moves with random rotations among set 1.
+    let c = checker(set_1_and_a_box());
+    let mut state = 3u64;
+    let (mut ok, mut rejected, mut compared) = (0, 0, 0);
+    while compared < 300 {
+        let q: [f64; 6] = std::array::from_fn(|i| {
+            let j = c.robot().joints()[i];
+            uniform(&mut state, j.min, j.max)
+        });
+        if check_configuration(&c, &q, params().singularity_eps).is_err() {
+            continue;
+        }
+        let from = c.robot().fk(&q);
+        let dir = Vector3::new(
+            uniform(&mut state, -1.0, 1.0),
+            uniform(&mut state, -1.0, 1.0),
+            uniform(&mut state, -1.0, 1.0),
+        );
+        let axis = Vector3::new(
+            uniform(&mut state, -1.0, 1.0),
+            uniform(&mut state, -1.0, 1.0),
+            uniform(&mut state, -1.0, 1.0),
+        );
+        let turn = UnitQuaternion::from_scaled_axis(axis * 0.5);
+        let to = Isometry3::from_parts(Translation3::from(from.translation.vector + dir * 1.5), turn * from.rotation);
+        let full = cartesian_motion(&c, &params(), &from, &q, &to);
+        assert_eq!(full, cartesian_motion_from_valid(&c, &params(), &from, &q, &to));
+        match full {
+            Ok(_) => ok += 1,
+            Err(_) => rejected += 1,
+        }
+        compared += 1;
+    }
+    assert!(ok >= 20 && rejected >= 20, "{ok} valid, {rejected} rejected");
 }
 
 #[test]
