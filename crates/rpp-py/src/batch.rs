@@ -31,6 +31,7 @@ where
     let len = n * width;
     let step = chunk.max(1) * width.max(1);
     let mut buf: Vec<T> = Vec::with_capacity(len);
+    advise_huge_pages(&mut buf);
     let run = |(c, part): (usize, &mut [MaybeUninit<T>])| fill(c * chunk.max(1), init_slice(part, init));
     let spare = &mut buf.spare_capacity_mut()[..len];
     if n >= parallel_min {
@@ -62,7 +63,9 @@ where
     let chunk = chunk.max(1);
     let (wa, wb) = (widths.0.max(1), widths.1.max(1));
     let (mut a, mut b): (Vec<T>, Vec<U>) = (Vec::with_capacity(n * wa), Vec::with_capacity(n * wb));
-    let run = |(c, (pa, pb)): (usize, (&mut [MaybeUninit<T>], &mut [MaybeUninit<U>]))| {
+    advise_huge_pages(&mut a);
+    advise_huge_pages(&mut b);
+    let run = |(c, (pa, pb)): Chunk2<'_, T, U>| {
         let pa = init_slice(pa, init.0);
         let pb = init_slice(pb, init.1);
         fill(c * chunk, pa, pb);
@@ -83,6 +86,9 @@ where
     (a, b)
 }
 
+/// Chunk index and the two output chunks of [`par_rows2`].
+type Chunk2<'a, T, U> = (usize, (&'a mut [MaybeUninit<T>], &'a mut [MaybeUninit<U>]));
+
 /// Sets every element of `part` to `init` and returns it as initialised.
 fn init_slice<T: Copy>(part: &mut [MaybeUninit<T>], init: T) -> &mut [T] {
     for v in part.iter_mut() {
@@ -90,4 +96,39 @@ fn init_slice<T: Copy>(part: &mut [MaybeUninit<T>], init: T) -> &mut [T] {
     }
     // SAFETY: every element was initialised just above, and `MaybeUninit<T>` has the layout of `T`.
     unsafe { &mut *(part as *mut [MaybeUninit<T>] as *mut [T]) }
+}
+
+/// Outputs at least this large (bytes) ask for transparent huge pages.
+const HUGE_MIN_BYTES: usize = 8 << 20;
+
+/// Asks Linux to back a large fresh buffer with 2 MiB pages. Such a buffer is a fresh `mmap`
+/// (beyond glibc's mmap threshold), so its first write faults in and zeroes every 4 KiB page; under
+/// a hypervisor those faults cost about as much as the IK that fills the page (measured: 15-20% of
+/// `ik_batch` on 200 000 poses). With `transparent_hugepage=madvise` (the usual default) this is the
+/// only way to get huge pages. A hint: if the kernel declines, nothing changes.
+fn advise_huge_pages<T>(v: &mut Vec<T>) {
+    #[cfg(target_os = "linux")]
+    {
+        const PAGE: usize = 4096;
+        const MADV_HUGEPAGE: i32 = 14;
+        extern "C" {
+            fn madvise(addr: *mut std::ffi::c_void, len: usize, advice: i32) -> i32;
+        }
+        let bytes = v.capacity() * std::mem::size_of::<T>();
+        if bytes < HUGE_MIN_BYTES {
+            return;
+        }
+        let start = v.as_mut_ptr() as usize;
+        let first = start.next_multiple_of(PAGE);
+        let end = (start + bytes) / PAGE * PAGE;
+        if end > first {
+            // SAFETY: [first, end) lies inside the Vec's own allocation, and MADV_HUGEPAGE changes
+            // neither the contents nor the validity of the mapping. The result is ignored (a hint).
+            unsafe {
+                madvise(first as *mut std::ffi::c_void, end - first, MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = v;
 }

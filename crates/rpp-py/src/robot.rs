@@ -22,6 +22,9 @@ const PARALLEL_MIN: usize = 256;
 /// Poses per Rayon task in `ik_batch` (~0.1 ms of work: coarse enough that scheduling is noise).
 const IK_CHUNK: usize = 256;
 
+/// `(solutions, counts)` of `ik_batch`.
+type IkBatch<'py> = (Bound<'py, PyArray3<f64>>, Bound<'py, PyArray1<i64>>);
+
 /// Configurations per Rayon task in a batch `fk`.
 const FK_CHUNK: usize = 1024;
 
@@ -145,11 +148,7 @@ impl PyRobot {
     /// angle wrapped to (-180, 180], or its nearest 2π-equivalent inside the limits); `counts` is
     /// `(N,)` int64. Unlike `ik`, the extra 2π-equivalents of a joint wider than 360° are not
     /// listed, so the shape is fixed; every row of `ik(T)` equals one of them modulo 360.
-    fn ik_batch<'py>(
-        &self,
-        py: Python<'py>,
-        poses_in: ArrayIn<'py>,
-    ) -> PyResult<(Bound<'py, PyArray3<f64>>, Bound<'py, PyArray1<i64>>)> {
+    fn ik_batch<'py>(&self, py: Python<'py>, poses_in: ArrayIn<'py>) -> PyResult<IkBatch<'py>> {
         let a = poses_in.as_array();
         let n = match a.shape() {
             [n, 4, 4] => *n,
