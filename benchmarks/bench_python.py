@@ -5,7 +5,9 @@ Run from the repository root after `pip install .` (or `maturin develop --releas
     python benchmarks/bench_python.py [--n-ik 200000] [--n-col 1000000] [--repeat 5]
 
 Targets: batch IK > 2 million poses/s; batch collision > 10 million configurations/s against the
-14 spheres of obstacle set 1 (scenes/exp1.toml). Each figure is the best of `--repeat` runs.
+14 spheres of obstacle set 1 (scenes/exp1.toml). Each figure is the best of `--repeat` runs; batch
+lines also give the CPU time per item summed over threads (the wall figure is at most
+`CPUs / cpu time`, less when other processes share the cores).
 """
 
 from __future__ import annotations
@@ -23,13 +25,27 @@ ROOT = Path(__file__).resolve().parent.parent
 LIMITS = np.array([[-180, 180], [-160, 160], [-160, 160], [-180, 180], [-180, 180], [-360, 360]], dtype=float)
 
 
+CPU = {}
+
+
 def best_of(repeat: int, f) -> float:
-    times = []
+    """Best wall time of `repeat` runs; the best CPU time (all threads) goes to `CPU["last"]`.
+
+    On a shared machine the wall figure depends on what else runs; CPU time per item does not
+    (much), so the batch lines print both.
+    """
+    times, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         f()
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    CPU["last"] = min(cpu)
     return min(times)
+
+
+def cpu_ns(n: int) -> str:
+    return f"cpu {CPU['last'] / n * 1e9:6.0f} ns/item"
 
 
 def main() -> None:
@@ -50,18 +66,19 @@ def main() -> None:
     t = best_of(args.repeat, lambda: robot.ik_batch(poses))
     _, counts = robot.ik_batch(poses)
     print(f"ik_batch:   {args.n_ik / t / 1e6:8.2f} M poses/s   ({args.n_ik} poses, {t * 1e3:.1f} ms, "
-          f"mean {counts.mean():.2f} solutions/pose)   target > 2 M/s")
+          f"mean {counts.mean():.2f} solutions/pose, {cpu_ns(args.n_ik)})   target > 2 M/s")
 
     t = best_of(args.repeat, lambda: robot.fk(qs))
-    print(f"fk (batch): {args.n_ik / t / 1e6:8.2f} M configs/s")
+    print(f"fk (batch): {args.n_ik / t / 1e6:8.2f} M configs/s ({cpu_ns(args.n_ik)})")
 
     cq = rng.uniform(LIMITS[:, 0], LIMITS[:, 1], size=(args.n_col, 6))
     t = best_of(args.repeat, lambda: scene.collides(cq))
     hits = scene.collides(cq)
+    cpu = cpu_ns(args.n_col)
     print(f"collides:   {args.n_col / t / 1e6:8.2f} M configs/s ({args.n_col} configs, {t * 1e3:.1f} ms, "
-          f"{hits.mean() * 100:.1f}% colliding)   target > 10 M/s")
+          f"{hits.mean() * 100:.1f}% colliding, {cpu})   target > 10 M/s")
     t = best_of(args.repeat, lambda: scene.clearance(cq))
-    print(f"clearance:  {args.n_col / t / 1e6:8.2f} M configs/s")
+    print(f"clearance:  {args.n_col / t / 1e6:8.2f} M configs/s ({cpu_ns(args.n_col)})")
 
     n = args.n_single
     q0, t0 = qs[0], poses[0]
