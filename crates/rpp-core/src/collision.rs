@@ -501,13 +501,14 @@ impl CollisionChecker {
             !(ax.is_finite() && ay.is_finite() && az.is_finite() && dx.is_finite() && dy.is_finite() && dz.is_finite());
         for (k, b) in self.world.blocks.iter().enumerate() {
             // Bounding test: the capsule's box against the block's box (both include the radii).
-            // NaN compares false, so a NaN segment is never culled here.
-            let apart = s.lo[0] > b.hi[0]
-                || s.hi[0] < b.lo[0]
-                || s.lo[1] > b.hi[1]
-                || s.hi[1] < b.lo[1]
-                || s.lo[2] > b.hi[2]
-                || s.hi[2] < b.lo[2];
+            // NaN compares false, so a NaN segment is never culled here. `|`, not `||`: one branch on
+            // the result instead of six hard-to-predict ones.
+            let apart = (s.lo[0] > b.hi[0])
+                | (s.hi[0] < b.lo[0])
+                | (s.lo[1] > b.hi[1])
+                | (s.hi[1] < b.lo[1])
+                | (s.lo[2] > b.hi[2])
+                | (s.hi[2] < b.lo[2]);
             if apart && !nan_q {
                 continue;
             }
