@@ -455,6 +455,7 @@ impl CollisionChecker {
     }
 
     /// Whether any capsule touches any obstacle (distance <= r_i + R_j), with early exit.
+    #[inline]
     pub fn collides(&self, q: &[f64; 6]) -> bool {
         self.first_contact(q).is_some()
     }
@@ -462,13 +463,14 @@ impl CollisionChecker {
     /// The first touching (capsule, obstacle) pair in chain order, then obstacle order.
     ///
     /// A non-finite `q` never passes as free: its NaN distances count as touching.
+    #[inline]
     pub fn first_contact(&self, q: &[f64; 6]) -> Option<Contact> {
         self.first_contact_chain(&self.robot.chain(q))
     }
 
     /// [`CollisionChecker::first_contact`] on the chain of the configuration, already computed (for
     /// the singularity test): each capsule is built only when the ones before it are free.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn first_contact_chain(&self, chain: &Chain) -> Option<Contact> {
         (0..self.n_segments).find_map(|k| self.segment_contact(&self.hot_segment(&chain.pts, k)))
     }

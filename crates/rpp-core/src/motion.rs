@@ -110,6 +110,7 @@ const MAX_INTERVALS: usize = 100_000;
 /// A non-finite joint value counts as out of its limits. The same as testing
 /// [`crate::robot::Robot::first_limit_violation`], [`crate::robot::Robot::jacobian_det`] and
 /// [`CollisionChecker::first_contact`] in turn, with one forward-kinematics pass for the last two.
+#[inline]
 pub fn check_configuration(checker: &CollisionChecker, q: &[f64; 6], eps: f64) -> Result<(), Rejection> {
     let robot = checker.robot();
     let non_finite = q.iter().position(|v| !v.is_finite());

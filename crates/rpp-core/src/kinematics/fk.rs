@@ -138,7 +138,7 @@ impl Robot {
     /// `O1..O6, M2, M3` and `z1..z6` at `q`: the modified-DH chain of SPEC §2 with rotation matrices,
     /// only as far as a configuration check needs it (`O6` and `z6` do not depend on `q6`, so five
     /// [`fast_sin_cos`]). Equal to [`Robot::frames`] to rounding (about 1e-15 m).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn chain(&self, q: &[f64; 6]) -> Chain {
         let links = &self.kin().links;
         // The five angles first, independent of each other, so their evaluation overlaps.
