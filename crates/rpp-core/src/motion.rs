@@ -234,6 +234,10 @@ pub fn continue_branch(checker: &CollisionChecker, pose: &Isometry3<f64>, prev: 
 /// [`continue_branch`] from the previous one; an interval whose joints move more than `max_joint_step` is
 /// halved (up to [`MAX_HALVINGS`] times, then [`Rejection::Jump`]); every sample, `q_from` included, must
 /// pass [`check_configuration`]. The first failure along the motion is returned.
+///
+/// Only the samples are checked (SPEC §5.4). Near a singularity the nearest solution can belong to a
+/// neighbouring branch while the joints move less than `max_joint_step`; such a motion is accepted, as
+/// the rule says, although the arm would pass close to the singularity between those two samples.
 pub fn cartesian_motion(
     checker: &CollisionChecker,
     params: &MotionParams,
@@ -317,10 +321,12 @@ impl Tracker<'_> {
 /// Joint-space motion from `q_from` to `q_to`, collision-checked at the Cartesian density of
 /// `params.step_m` (and no coarser than `max_joint_step`); returns the samples, both ends included.
 ///
-/// `n = max(ceil(|p_to - p_from| / step_m), ceil(max |Δq| / max_joint_step), 1)` intervals, `p` the
-/// end-effector positions by forward kinematics; sample `i` is `q_from + (i / n) (q_to - q_from)` (no
-/// wrapping: the joints travel the way the two values say). Every sample must pass
-/// [`check_configuration`].
+/// `n = max(ceil(|p_to - p_from| / step_m), ceil(max |Δq| / max_joint_step), 1)` equal intervals, `p` the
+/// end-effector positions by forward kinematics; sample `s` is `q_from + s (q_to - q_from)` (no
+/// wrapping: the joints travel the way the two values say). The end-effector does not move on a straight
+/// line here, so an interval across which it moves more than `step_m` is halved until it does not (at most
+/// [`MAX_JOINT_SPLITS`] times): the samples are as dense along the tool's path as in Cartesian motion.
+/// Every sample must pass [`check_configuration`].
 pub fn joint_motion(
     checker: &CollisionChecker,
     params: &MotionParams,
@@ -333,16 +339,46 @@ pub fn joint_motion(
     check_configuration(checker, q_to, params.singularity_eps)?;
     let len = (robot.fk(q_to).translation.vector - robot.fk(q_from).translation.vector).norm();
     let n = intervals(len / params.step_m).max(intervals(max_step(q_from, q_to) / params.max_joint_step));
-    let mut out = Vec::with_capacity(n + 1);
-    out.push(*q_from);
-    for i in 1..n {
-        let s = i as f64 / n as f64;
-        let q: [f64; 6] = std::array::from_fn(|j| q_from[j] + (q_to[j] - q_from[j]) * s);
-        check_configuration(checker, &q, params.singularity_eps)?;
-        out.push(q);
+    let at = |s: f64| -> [f64; 6] { std::array::from_fn(|j| q_from[j] + (q_to[j] - q_from[j]) * s) };
+    let mut walk = JointWalk { checker, params, at: &at, out: Vec::with_capacity(n + 1) };
+    walk.out.push(*q_from);
+    for i in 1..=n {
+        let s0 = (i - 1) as f64 / n as f64;
+        let s1 = if i == n { 1.0 } else { i as f64 / n as f64 };
+        walk.interval(s0, s1, 0)?;
     }
-    out.push(*q_to);
+    let mut out = walk.out;
+    // The last sample is `q_to` itself, bit for bit.
+    *out.last_mut().expect("at least one interval") = *q_to;
     Ok(out)
+}
+
+/// Most halvings of one interval of a joint motion (2^-12 of an interval).
+pub const MAX_JOINT_SPLITS: u32 = 12;
+
+/// State of one joint motion: samples so far.
+struct JointWalk<'a> {
+    checker: &'a CollisionChecker,
+    params: &'a MotionParams,
+    at: &'a dyn Fn(f64) -> [f64; 6],
+    out: Vec<[f64; 6]>,
+}
+
+impl JointWalk<'_> {
+    fn interval(&mut self, s0: f64, s1: f64, splits: u32) -> Result<(), Rejection> {
+        let prev = *self.out.last().expect("the first sample is q_from");
+        let q = (self.at)(s1);
+        let robot = self.checker.robot();
+        let moved = (robot.fk(&q).translation.vector - robot.fk(&prev).translation.vector).norm();
+        if moved <= self.params.step_m * (1.0 + 1e-9) || splits >= MAX_JOINT_SPLITS {
+            check_configuration(self.checker, &q, self.params.singularity_eps)?;
+            self.out.push(q);
+            return Ok(());
+        }
+        let mid = 0.5 * (s0 + s1);
+        self.interval(s0, mid, splits + 1)?;
+        self.interval(mid, s1, splits + 1)
+    }
 }
 
 #[cfg(test)]

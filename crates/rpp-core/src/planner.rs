@@ -9,7 +9,9 @@
 use crate::collision::CollisionChecker;
 use crate::error::{Result, RppError};
 use crate::lattice::Lattice;
-use crate::motion::{cartesian_motion, check_configuration, joint_motion, Interpolation, MotionParams, Rejection};
+use crate::motion::{
+    cartesian_motion_from_valid, check_configuration, joint_motion, Interpolation, MotionParams, Rejection,
+};
 use crate::plan::{
     clean, path_metrics, pose_error, rpy_deg_wrapped, BlockedNode, FailureKind, Metrics, Node, ObstacleInfo,
     Phase1Metrics, Plan, PlanFailure, PlanHeader, PlannerInfo, PoseError, RobotInfo, Sample, StartInfo, TargetInfo,
@@ -345,13 +347,16 @@ impl<'s> Planner<'s> {
         let robot = self.robot();
         match self.motion.interpolation {
             // The tracked branch fixes Θ(t) from Θ(t-1): one configuration per candidate.
-            Interpolation::Cartesian => match cartesian_motion(&self.checker, &self.motion, prev_pose, prev_q, &pose) {
-                Ok(samples) => {
-                    let q = *samples.last().expect("motion has samples");
-                    Evaluated::Feasible { q, cost: robot.weighted_distance(&q, prev_q), samples }
+            // Θ(t-1) is a placed node, so it passed `check_configuration` already.
+            Interpolation::Cartesian => {
+                match cartesian_motion_from_valid(&self.checker, &self.motion, prev_pose, prev_q, &pose) {
+                    Ok(samples) => {
+                        let q = *samples.last().expect("motion has samples");
+                        Evaluated::Feasible { q, cost: robot.weighted_distance(&q, prev_q), samples }
+                    }
+                    Err(why) => Evaluated::Rejected { at_node, motions: vec![why] },
                 }
-                Err(why) => Evaluated::Rejected { at_node, motions: vec![why] },
-            },
+            }
             Interpolation::Joint => {
                 let mut best: Option<([f64; 6], Vec<[f64; 6]>, f64)> = None;
                 let mut motions = Vec::new();

@@ -418,3 +418,28 @@ fn joint_motion_through_an_obstacle_is_rejected() {
         Err(Rejection::Collision { label: "O3->M3", obstacle: 0 })
     );
 }
+
+#[test]
+fn joint_motion_is_as_dense_along_the_tool_path_as_a_cartesian_one() {
+    // Joint 1 swings 340° and back near the same place: the chord between the ends is short, but the
+    // tool travels metres. Samples must be at most `step_m` apart along the tool's path.
+    let c = empty();
+    let robot = c.robot();
+    let mut a = Q0;
+    let mut b = Q0;
+    a[0] = -170.0 * DEG;
+    b[0] = 170.0 * DEG;
+    assert!(check_configuration(&c, &a, 1e-3).is_ok() && check_configuration(&c, &b, 1e-3).is_ok());
+    let p = params();
+    let s = joint_motion(&c, &p, &a, &b).unwrap();
+    let mut travelled = 0.0;
+    for w in s.windows(2) {
+        let d = (robot.fk(&w[1]).translation.vector - robot.fk(&w[0]).translation.vector).norm();
+        assert!(d <= p.step_m + 1e-9, "tool moved {d} m between samples");
+        assert!(max_step(&w[0], &w[1]) <= p.max_joint_step + 1e-12);
+        travelled += d;
+    }
+    assert!(travelled > 10.0, "the swing is long ({travelled} m)");
+    assert_eq!(s[0], a);
+    assert_eq!(*s.last().unwrap(), b);
+}
