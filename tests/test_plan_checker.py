@@ -382,8 +382,10 @@ KNOWN_CONTINUITY_ISSUES = [
         [],
         id="gen20006-joint-mode-sparse-samples",
         marks=pytest.mark.xfail(
-            reason="joint interpolation, segment 2 samples 48->49 are 0.92 m apart at the tool: link O2->M2 "
-            "enters sphere 11 by 25 mm between them",
+            reason="joint interpolation: the joint-linear motion passes theta5 = 0 between samples (det J "
+            "changes sign; harmless for a joint-space move, and the SPEC checks samples only). The samples "
+            "used to be 0.92 m apart at the tool, letting link O2->M2 enter sphere 11 by 25 mm: fixed, joint "
+            "motions are now sampled at motion_step_m along the tool path",
             strict=False,
         ),
     ),
