@@ -50,22 +50,7 @@ fn sphere(x: f64, y: f64, z: f64, r: f64) -> Obstacle {
 
 /// The paper's obstacle set 1 (§4.1), radius 0.3.
 fn obstacle_set_1() -> Vec<Obstacle> {
-    let c: [[f64; 3]; 14] = [
-        [0., 2., -5.],
-        [0., 2., -4.],
-        [0., 2., -3.],
-        [0., 2., -2.],
-        [0., 2., -1.],
-        [0., 2., 0.],
-        [0., 2., 1.],
-        [0., 2., 2.],
-        [0., 2., 3.],
-        [0., 3., -5.],
-        [0., 3., -4.],
-        [0., 3., -3.],
-        [0., 3., -2.],
-        [0., 3., -1.],
-    ];
+    let c = rpp_core::paper::OBSTACLE_SET_1;
     c.iter().map(|c| sphere(c[0], c[1], c[2], 0.3)).collect()
 }
 
