@@ -92,6 +92,9 @@ fn keyed(r: &Reasons) -> BTreeMap<String, usize> {
     out
 }
 
+/// One trajectory segment's joint samples.
+type Samples = Vec<[f64; 6]>;
+
 /// A placed node, in planning order.
 #[derive(Clone, Debug)]
 struct Placed {
@@ -395,7 +398,7 @@ impl<'s> Planner<'s> {
             let prev = nodes[t - 1].clone();
             let prev_pose = pose_from_xyz_rpy(positions[t - 1], prev.rpy);
             let mut reasons = Reasons::new();
-            let mut chosen: Option<(Candidate, [f64; 6], Vec<[f64; 6]>, f64)> = None;
+            let mut chosen: Option<(Candidate, [f64; 6], Samples, f64)> = None;
             for group in CandidateGroups::new(prev.rpy, &self.increments, self.n) {
                 let results: Vec<Evaluated> =
                     group.par_iter().map(|c| self.evaluate(&prev_pose, &prev.q, states[t], c)).collect();
@@ -676,7 +679,7 @@ impl<'s> Planner<'s> {
     ) -> Plan {
         let scene = self.scene;
         // Execution order: start first. RPP planned from the target, so reverse it.
-        let (pos, placed, segments): (Vec<[f64; 3]>, Vec<Placed>, Vec<Vec<[f64; 6]>>) = match scene.mode {
+        let (pos, placed, segments): (Vec<[f64; 3]>, Vec<Placed>, Vec<Samples>) = match scene.mode {
             Mode::Rpp => (
                 positions.iter().rev().cloned().collect(),
                 ok.nodes.iter().rev().cloned().collect(),

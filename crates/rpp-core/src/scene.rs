@@ -492,14 +492,14 @@ impl Scene {
         if p.safety_factor < 1.0 {
             return err("planner.safety_factor", format!("must be >= 1 (paper §3.3.1), got {}", p.safety_factor));
         }
-        if !(p.motion_step_m > 0.0) {
+        if p.motion_step_m.is_nan() || p.motion_step_m <= 0.0 {
             return err("planner.motion_step_m", format!("must be > 0, got {}", p.motion_step_m));
         }
-        if !(p.max_joint_step_deg > 0.0) {
+        if p.max_joint_step_deg.is_nan() || p.max_joint_step_deg <= 0.0 {
             return err("planner.max_joint_step_deg", format!("must be > 0, got {}", p.max_joint_step_deg));
         }
         let w = &self.workspace;
-        if !(w.step > 0.0) {
+        if w.step.is_nan() || w.step <= 0.0 {
             return err("workspace.step", format!("must be > 0, got {}", w.step));
         }
         for a in 0..3 {
@@ -519,10 +519,10 @@ impl Scene {
         }
         for (i, o) in self.obstacles.iter().enumerate() {
             match o {
-                Obstacle::Sphere { radius, .. } if !(*radius > 0.0) => {
+                Obstacle::Sphere { radius, .. } if radius.is_nan() || *radius <= 0.0 => {
                     return err(&format!("obstacles[{i}].radius"), format!("must be > 0, got {radius}"))
                 }
-                Obstacle::Box { half_extents, .. } if half_extents.iter().any(|h| !(*h > 0.0)) => {
+                Obstacle::Box { half_extents, .. } if half_extents.iter().any(|h| h.is_nan() || *h <= 0.0) => {
                     return err(
                         &format!("obstacles[{i}].half_extents"),
                         format!("must all be > 0, got {:?}", half_extents.as_slice()),
