@@ -266,3 +266,54 @@ fn equal_motion_ties_go_to_the_target_solution_nearer_home() {
         assert!(j6.abs() <= 180.0 + 1e-9, "{name}: target joint 6 = {j6}");
     }
 }
+
+/// SPEC §5.3 selection, re-derived from the public pieces: at every node (planning order, from the
+/// target), no candidate of a lower M than the chosen one has a valid motion from the previous node,
+/// and no feasible candidate of the same M moves the joints less by eq. 11.
+#[test]
+fn every_node_takes_the_lowest_feasible_m_and_the_least_weighted_motion() {
+    use rpp_core::motion::{cartesian_motion, MotionParams};
+    use rpp_core::nalgebra::{Isometry3, Translation3};
+    use rpp_core::posture::{candidates, increments, CandidateOrder};
+    for name in ["exp1", "exp3"] {
+        let scene = load(name, SearchKind::Astar);
+        let p = plan(&scene).unwrap();
+        let checker = scene.collision_checker().unwrap();
+        let params = MotionParams::default();
+        let inc = increments(4, CandidateOrder::Symmetric);
+        let rad3 = |v: [f64; 3]| v.map(f64::to_radians);
+        let nodes: Vec<_> = p.nodes.iter().rev().collect(); // planning order
+        for t in 1..nodes.len() {
+            let (prev, node) = (nodes[t - 1], nodes[t]);
+            let q_prev = prev.joints_deg.map(f64::to_radians);
+            let prev_pose = pose_from_array_deg([
+                prev.position[0],
+                prev.position[1],
+                prev.position[2],
+                prev.rpy_deg[0],
+                prev.rpy_deg[1],
+                prev.rpy_deg[2],
+            ]);
+            let cands = candidates(rad3(prev.rpy_deg), &inc, 4);
+            let want = UnitQuaternion::from_rotation_matrix(&rpy_to_rotation(rad3(node.rpy_deg)));
+            let chosen = cands.iter().find(|c| c.rotation.angle_to(&want) < 1e-9).expect("node rpy is a candidate");
+            let m = chosen.increment.m();
+            let chosen_cost = scene.robot.weighted_distance(&node.joints_deg.map(f64::to_radians), &q_prev);
+            for c in cands.iter().filter(|c| c.increment.m() <= m) {
+                let p3 = node.position;
+                let pose = Isometry3::from_parts(Translation3::new(p3[0], p3[1], p3[2]), c.rotation);
+                let motion = cartesian_motion(&checker, &params, &prev_pose, &q_prev, &pose);
+                if c.increment.m() < m {
+                    assert!(motion.is_err(), "{name} node {t}: lower M candidate {:?} is feasible", c.increment);
+                } else if let Ok(samples) = motion {
+                    let cost = scene.robot.weighted_distance(samples.last().unwrap(), &q_prev);
+                    assert!(
+                        cost >= chosen_cost - 1e-6,
+                        "{name} node {t}: {:?} costs {cost} < chosen {chosen_cost}",
+                        c.increment
+                    );
+                }
+            }
+        }
+    }
+}
