@@ -717,7 +717,6 @@ impl<'s> Planner<'s> {
             [tr[0].to_radians(), tr[1].to_radians(), tr[2].to_radians()],
         );
         metrics.total_time_s = t0.elapsed().as_secs_f64();
-        let _ = ok.cost;
         Plan { header: self.header.clone(), nodes, trajectory, metrics, learning_curve }
     }
 }
