@@ -1,12 +1,12 @@
 //! Forward kinematics in modified DH (SPEC §2).
 //!
 //! The hot path ([`Robot::fk`], [`Robot::frames`]) uses the per-joint constants cached in the
-//! robot ([`KinCache`]): the twist enters only through `cos`/`sin` of `alpha` and `alpha / 2`
+//! robot (`KinCache`): the twist enters only through `cos`/`sin` of `alpha` and `alpha / 2`
 //! computed once, so a call costs one `sin_cos` per joint.
 //!
 //! The validity check of every sample ([`crate::motion::check_configuration`]) needs neither the
-//! orientation of the end-effector nor `θ6`: the crate-internal [`Robot::chain`] computes, with
-//! rotation matrices and [`fast_sin_cos`], only the joint origins `O1..O6`, the axes `z1..z6` and the
+//! orientation of the end-effector nor `θ6`: the crate-internal `Robot::chain` computes, with
+//! rotation matrices and `fast_sin_cos`, only the joint origins `O1..O6`, the axes `z1..z6` and the
 //! link points `M2`, `M3`, from which both the capsules (collision) and `det J` (singularity) follow.
 
 use crate::kinematics::ik::{IkFamily, IkGeom};
