@@ -117,14 +117,9 @@ pub struct RunArgs {
 }
 
 impl RunArgs {
-    /// Applies the overrides to a loaded scene.
-    pub fn apply(&self, scene: &mut rpp_core::scene::Scene) {
-        if let Some(seed) = self.seed {
-            scene.seed = seed;
-        }
-        if let Some(search) = self.search {
-            scene.planner.search = search.into();
-        }
+    /// The core's overrides for these flags (the core sets and validates them).
+    pub fn overrides(&self) -> rpp_core::scene::Overrides {
+        rpp_core::scene::Overrides { seed: self.seed, search: self.search.map(Into::into), ..Default::default() }
     }
 
     /// The thread count for `PlanOptions`.

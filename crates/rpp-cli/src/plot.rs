@@ -15,6 +15,22 @@ use std::error::Error;
 use std::path::{Path, PathBuf};
 
 type DrawResult = Result<(), Box<dyn Error>>;
+
+/// The legend box every figure uses, at `position` with `font_size` text.
+fn legend<'a, 'b: 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, SVGBackend<'b>, CT>,
+    position: SeriesLabelPosition,
+    font_size: u32,
+) -> DrawResult {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .label_font((FONT, font_size))
+        .draw()?;
+    Ok(())
+}
 type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
 type Chart3d<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian3d<RangedCoordf64, RangedCoordf64, RangedCoordf64>>;
 
@@ -198,13 +214,7 @@ fn learning(root: &Area, d: &PlotData) -> DrawResult {
             .label(format!("converged at episode {c}"))
             .legend(line_legend(style));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .label_font((FONT, 15))
-        .draw()?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
     Ok(())
 }
 
@@ -380,13 +390,7 @@ fn path3d(root: &Area, d: &PlotData) -> DrawResult {
     if let (Some(s), Some(t)) = (nodes.first(), nodes.last()) {
         draw_ends(&mut chart, *s, *t)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .label_font((FONT, 14))
-        .draw()?;
+    legend(&mut chart, SeriesLabelPosition::UpperLeft, 14)?;
     Ok(())
 }
 
@@ -513,12 +517,6 @@ fn arm(root: &Area, d: &PlotData) -> DrawResult {
     if let (Some(s), Some(t)) = (d.plan.nodes.first(), d.plan.nodes.last()) {
         draw_ends(&mut chart, s.position, t.position)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .label_font((FONT, 14))
-        .draw()?;
+    legend(&mut chart, SeriesLabelPosition::UpperLeft, 14)?;
     Ok(())
 }

@@ -179,7 +179,7 @@ impl<'s> Planner<'s> {
             max_joint_step: p.max_joint_step_deg.to_radians(),
             singularity_eps: p.singularity_eps,
         };
-        let header = header(scene);
+        let header = header(scene, selection);
         let r = match scene.mode {
             Mode::Rpp => scene.target_rpy_deg,
             Mode::Fp => scene.start_rpy_deg,
@@ -280,10 +280,6 @@ impl<'s> Planner<'s> {
         }
     }
 
-    fn reference_rpy(&self) -> [f64; 3] {
-        self.reference
-    }
-
     /// Index of an accumulated RPY on the reference grid: `(rpy - reference) / (180°/n)` mod 2n per axis.
     fn grid_index(&self, rpy: [f64; 3]) -> usize {
         let two_n = 2 * self.n as i64;
@@ -322,7 +318,7 @@ impl<'s> Planner<'s> {
         let by_obstacles = blocked.iter().filter(|b| **b).count();
         let mut pruned = 0;
         if self.scene.planner.prune_unreachable {
-            let grid = self.orientation_grid(self.reference_rpy());
+            let grid = self.orientation_grid(self.reference);
             let unreachable: Vec<bool> = (0..self.lattice.len())
                 .into_par_iter()
                 .map(|s| {
@@ -477,7 +473,7 @@ impl<'s> Planner<'s> {
                 metrics,
             ));
         }
-        let grid = self.orientation_grid(self.reference_rpy());
+        let grid = self.orientation_grid(self.reference);
         let mut free_reasons = Reasons::new();
         if !self.position_reachable(free_pos, &grid, Some(&mut free_reasons)) {
             metrics.phase2_time_s = t_static.elapsed().as_secs_f64();
@@ -797,7 +793,8 @@ fn empty_metrics(search: SearchKind) -> Metrics {
     }
 }
 
-fn header(scene: &Scene) -> PlanHeader {
+/// The plan's header; `selection` is the rule in force (FP always takes the first feasible).
+fn header(scene: &Scene, selection: Selection) -> PlanHeader {
     let p = &scene.planner;
     PlanHeader {
         scene: scene.name.clone(),
@@ -809,7 +806,7 @@ fn header(scene: &Scene) -> PlanHeader {
             search: p.search,
             reward: p.reward,
             interpolation: p.interpolation,
-            selection: if scene.mode == Mode::Fp { Selection::First } else { p.selection },
+            selection,
             motion_step_m: p.motion_step_m,
             max_joint_step_deg: p.max_joint_step_deg,
             seed: scene.seed,
@@ -868,7 +865,7 @@ pub fn check_scene(scene: &Scene) -> Result<SceneReport> {
     let start_idx = planner.lattice.index_of(scene.start).expect("validated");
     let target_idx = planner.lattice.index_of(scene.target).expect("validated");
     let (_, by_obstacles, pruned) = planner.blocked_mask(&[start_idx, target_idx]);
-    let grid = planner.orientation_grid(planner.reference_rpy());
+    let grid = planner.orientation_grid(planner.reference);
     let deg3 = |v: [f64; 3]| [v[0].to_radians(), v[1].to_radians(), v[2].to_radians()];
     let fixed_start = [Candidate {
         increment: Increment([0, 0, 0]),

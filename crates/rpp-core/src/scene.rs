@@ -271,7 +271,77 @@ struct RawPlanner {
     max_alternations: Option<usize>,
 }
 
+/// Values that override a loaded scene, as a caller gives them (a CLI flag, a Python keyword): the
+/// seed, the mode and `[planner]` keys, spelled as in the scene file. [`Scene::apply`] sets them and
+/// validates the result, exactly as if the file had said them.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Overrides {
+    /// RNG seed.
+    pub seed: Option<u64>,
+    /// RPP or FP.
+    pub mode: Option<Mode>,
+    /// `planner.search`.
+    pub search: Option<SearchKind>,
+    /// `planner.reward`.
+    pub reward: Option<Reward>,
+    /// `planner.episodes`.
+    pub episodes: Option<usize>,
+    /// `planner.planning_steps`.
+    pub planning_steps: Option<usize>,
+    /// `planner.early_stop`.
+    pub early_stop: Option<bool>,
+    /// `planner.max_alternations`.
+    pub max_alternations: Option<usize>,
+    /// `planner.selection`.
+    pub selection: Option<Selection>,
+    /// `planner.interpolation`.
+    pub interpolation: Option<Interpolation>,
+    /// `planner.prune_unreachable`.
+    pub prune_unreachable: Option<bool>,
+}
+
+impl Overrides {
+    /// Parses overrides from a JSON object of the scene file's names and spellings; an error names the
+    /// key as the scene file would (`planner.search`), and `source_name`.
+    pub fn from_json(value: serde_json::Value, source_name: &str) -> Result<Overrides> {
+        serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            let key = match path.as_str() {
+                "." | "" => None,
+                "seed" | "mode" => Some(path),
+                _ => Some(format!("planner.{path}")),
+            };
+            RppError::Scene { source_name: source_name.into(), key, message: e.inner().to_string() }
+        })
+    }
+}
+
 impl Scene {
+    /// Sets every override that is given, then validates the scene.
+    pub fn apply(&mut self, o: &Overrides) -> Result<()> {
+        macro_rules! set {
+            ($target:expr, $field:ident) => {
+                if let Some(v) = o.$field {
+                    $target = v;
+                }
+            };
+        }
+        set!(self.seed, seed);
+        set!(self.mode, mode);
+        let p = &mut self.planner;
+        set!(p.search, search);
+        set!(p.reward, reward);
+        set!(p.episodes, episodes);
+        set!(p.planning_steps, planning_steps);
+        set!(p.early_stop, early_stop);
+        set!(p.max_alternations, max_alternations);
+        set!(p.selection, selection);
+        set!(p.interpolation, interpolation);
+        set!(p.prune_unreachable, prune_unreachable);
+        self.validate()
+    }
+
     /// Loads a scene file. A missing file is `RppError::Io`; anything malformed is `RppError::Scene`
     /// naming the file and the key.
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Scene> {

@@ -127,3 +127,21 @@ fn json_schema_matches_toml() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn overrides_use_the_file_spellings_and_are_validated() {
+    use rpp_core::scene::Overrides;
+    let mut s = Scene::from_toml_str(BASE, "x.toml").unwrap();
+    let o = Overrides::from_json(serde_json::json!({"seed": 7, "search": "astar", "episodes": 5}), "x.toml").unwrap();
+    s.apply(&o).unwrap();
+    assert_eq!((s.seed, s.planner.search, s.planner.episodes), (7, SearchKind::Astar, 5));
+    match Overrides::from_json(serde_json::json!({"search": "bfs"}), "x.toml") {
+        Err(RppError::Scene { key, .. }) => assert_eq!(key.as_deref(), Some("planner.search")),
+        other => panic!("{other:?}"),
+    }
+    let bad = Overrides { episodes: Some(0), ..Default::default() };
+    match s.apply(&bad) {
+        Err(RppError::Scene { key, .. }) => assert_eq!(key.as_deref(), Some("planner.episodes")),
+        other => panic!("{other:?}"),
+    }
+}

@@ -8,9 +8,8 @@ use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rpp_core::collision::CollisionChecker;
-use rpp_core::scene::Scene;
+use rpp_core::scene::{Overrides as CoreOverrides, Scene};
 use rpp_core::RppError as CoreError;
-use serde::de::DeserializeOwned;
 use std::path::PathBuf;
 
 /// Below this many configurations a batch runs on the calling thread.
@@ -19,19 +18,31 @@ const PARALLEL_MIN: usize = 1024;
 /// Configurations per Rayon task (~0.3 ms of collision checks).
 const CHUNK: usize = 2048;
 
-/// Planner settings a caller may override when loading a scene; each is copied into the core
-/// `Scene` and checked by `Scene::validate`, exactly as if the file had said it.
+/// The keyword overrides, handed to the core as a JSON object of the scene file's names
+/// (`rpp_core::scene::Overrides` parses and applies them).
+#[derive(serde::Serialize)]
 pub struct Overrides {
+    #[serde(skip_serializing_if = "Option::is_none")]
     seed: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     mode: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     search: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     reward: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     episodes: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     planning_steps: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     early_stop: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     max_alternations: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     selection: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     interpolation: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     prune_unreachable: Option<bool>,
 }
 
@@ -48,59 +59,11 @@ pub struct PyScene {
 
 impl PyScene {
     fn build(mut scene: Scene, o: Overrides) -> PyResult<Self> {
-        let src = scene.source.clone();
-        if let Some(v) = o.seed {
-            scene.seed = v;
-        }
-        if let Some(v) = o.mode {
-            scene.mode = parse_choice(&src, "mode", v)?;
-        }
-        let p = &mut scene.planner;
-        if let Some(v) = o.episodes {
-            p.episodes = v;
-        }
-        if let Some(v) = o.planning_steps {
-            p.planning_steps = v;
-        }
-        if let Some(v) = o.early_stop {
-            p.early_stop = v;
-        }
-        if let Some(v) = o.max_alternations {
-            p.max_alternations = v;
-        }
-        if let Some(v) = o.prune_unreachable {
-            p.prune_unreachable = v;
-        }
-        if let Some(v) = o.search {
-            p.search = parse_choice(&src, "planner.search", v)?;
-        }
-        if let Some(v) = o.reward {
-            p.reward = parse_choice(&src, "planner.reward", v)?;
-        }
-        if let Some(v) = o.selection {
-            p.selection = parse_choice(&src, "planner.selection", v)?;
-        }
-        if let Some(v) = o.interpolation {
-            p.interpolation = parse_choice(&src, "planner.interpolation", v)?;
-        }
-        scene.validate().py()?;
-        let checker = guard(|| {
-            let world = scene.world()?;
-            CollisionChecker::new(
-                scene.robot.clone(),
-                world,
-                scene.planner.collision_model,
-                scene.planner.safety_factor,
-            )
-        })?;
+        let overrides = serde_json::to_value(&o).map_err(|e| CoreError::InvalidInput(e.to_string())).py()?;
+        guard(|| scene.apply(&CoreOverrides::from_json(overrides, &scene.source)?))?;
+        let checker = guard(|| scene.collision_checker())?;
         Ok(PyScene { inner: scene, checker })
     }
-}
-
-/// A choice (`"astar"`, `"length"`...) parsed by the core's own serde names, so the spellings are
-/// the scene file's.
-fn parse_choice<T: DeserializeOwned>(src: &str, key: &str, v: String) -> PyResult<T> {
-    serde_json::from_value(serde_json::Value::String(v)).map_err(|e| CoreError::scene(src, key, e.to_string())).py()
 }
 
 #[pymethods]

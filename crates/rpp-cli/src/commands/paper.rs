@@ -17,7 +17,7 @@ pub fn run(a: PaperArgs) -> CliResult<ExitCode> {
     for paper in &TABLE_2 {
         let path = a.scenes.join(format!("{}.toml", paper.scene));
         let mut scene = Scene::from_toml_file(&path)?;
-        a.run.apply(&mut scene);
+        scene.apply(&a.run.overrides())?;
         let r = match plan_with(&scene, PlanOptions { threads: a.run.threads(), progress: None }) {
             Ok(p) => Ok(p),
             Err(RppError::Planning(f)) => Err(format!("{} ({})", f.kind.as_str(), f.message)),

@@ -16,7 +16,7 @@ use std::process::ExitCode;
 /// goes back to `main` (exit 1).
 pub fn run(a: PlanArgs) -> CliResult<ExitCode> {
     let mut scene = Scene::from_toml_file(&a.scene)?;
-    a.run.apply(&mut scene);
+    scene.apply(&a.run.overrides())?;
     let show_progress = !a.quiet && std::io::stderr().is_terminal();
     let result = run_planner(&scene, a.run.threads(), show_progress);
     match result {
