@@ -5,6 +5,7 @@ pub mod batch;
 pub mod collision;
 pub mod config;
 pub mod error;
+pub mod generate;
 pub mod ladder;
 pub mod lattice;
 pub mod motion;

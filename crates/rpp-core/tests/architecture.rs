@@ -30,6 +30,9 @@ const LAYERS: &[(&str, u32)] = &[
     ("problem", 9),
     ("planner", 10),
     ("paper", 11),
+    // Random scenes (SPEC §8.7, `rpp generate`): drawn, loaded, and kept when the planner's own
+    // classifier finds the start and the target reachable.
+    ("generate", 11),
 ];
 
 /// The top-level module a source file belongs to (`robot/kinematics/ik.rs` → `robot`).

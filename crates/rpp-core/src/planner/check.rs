@@ -59,21 +59,17 @@ pub struct SceneReport {
 /// Measures a problem's lattice and the reachability of its end points without planning.
 pub fn check(problem: &Problem) -> SceneReport {
     let cx = Context::new(problem, None);
-    let direction = &cx.direction;
     let keep = [problem.start_state(), problem.target_state()];
     let grid = cx.orientation_grid();
     let (_, by_obstacles, pruned) = blocked_mask(problem, &cx.validity, &grid, &keep);
-    let fixed = [fixed_orientation(direction)];
-    let (start_grid, target_grid): (&[Candidate], &[Candidate]) =
-        if direction.fixed.name == "start" { (&fixed, &grid) } else { (&grid, &fixed) };
-    let scene = problem.scene();
+    let (start, target) = end_points(&cx, &grid);
     SceneReport {
         lattice_dims: problem.lattice().dims(),
         lattice_states: problem.lattice().len(),
         blocked_by_obstacles: by_obstacles,
         pruned_unreachable: pruned,
-        start: reachability(&cx.validity, scene.start, start_grid),
-        target: reachability(&cx.validity, scene.target, target_grid),
+        start,
+        target,
         self_collision: problem.checker().self_collision(),
         self_collision_exempt: problem
             .checker()
@@ -82,6 +78,21 @@ pub fn check(problem: &Problem) -> SceneReport {
             .map(|(a, b)| (a.to_string(), b.to_string()))
             .collect(),
     }
+}
+
+/// Reachability of the start and the target alone (what [`check`] reports for them), without the
+/// lattice pruning: cheap enough to test every scene `generate` draws.
+pub fn reachability_of_end_points(problem: &Problem) -> (Reachability, Reachability) {
+    let cx = Context::new(problem, None);
+    end_points(&cx, &cx.orientation_grid())
+}
+
+fn end_points(cx: &Context<'_>, grid: &[Candidate]) -> (Reachability, Reachability) {
+    let fixed = [fixed_orientation(&cx.direction)];
+    let (start_grid, target_grid): (&[Candidate], &[Candidate]) =
+        if cx.direction.fixed.name == "start" { (&fixed, grid) } else { (grid, &fixed) };
+    let scene = cx.problem.scene();
+    (reachability(&cx.validity, scene.start, start_grid), reachability(&cx.validity, scene.target, target_grid))
 }
 
 /// The fixed end's orientation as the one candidate tried there.

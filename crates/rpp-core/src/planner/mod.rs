@@ -21,7 +21,7 @@ mod prune;
 mod smooth;
 mod validity;
 
-pub use check::{check, Reachability, SceneReport};
+pub use check::{check, reachability_of_end_points, Reachability, SceneReport};
 
 use crate::config::{Phase2Kind, Smoothing};
 use crate::error::{Result, RppError};
