@@ -36,6 +36,8 @@ pub enum Command {
     Check(CheckArgs),
     /// Plans many scenes at once: one plan JSON per scene in a directory, and summary.csv/summary.json.
     Batch(BatchArgs),
+    /// Writes random scenes (obstacles, a reachable start and target) as scene files, deterministic in the seed.
+    Generate(GenerateArgs),
     /// Plans the paper's four experiments (scenes fp, exp1, exp2, exp3) and prints them beside the
     /// paper's Table 2 and §4.3 figures.
     Paper(PaperArgs),
@@ -208,6 +210,26 @@ pub struct BatchArgs {
     /// No progress bar and no summary table.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `rpp generate`.
+#[derive(Debug, Args)]
+pub struct GenerateArgs {
+    /// Number of scenes.
+    #[arg(long, value_name = "N")]
+    pub count: usize,
+    /// Seed: the same seed gives the same files, byte for byte, on any number of threads.
+    #[arg(long, value_name = "S")]
+    pub seed: u64,
+    /// Built-in robot of every scene.
+    #[arg(long, value_name = "PRESET", default_value = "paper-6dof")]
+    pub robot: String,
+    /// Directory for the scenes (`gen-<seed>-<index>.toml`; created if missing).
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    /// Worker threads (default: one per core). The scenes do not depend on it.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
 }
 
 /// `rpp paper`.

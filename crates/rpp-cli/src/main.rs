@@ -143,6 +143,7 @@ fn run(cli: args::Cli) -> CliResult<ExitCode> {
         args::Command::Check(a) => commands::check::run(a),
         args::Command::Paper(a) => commands::paper::run(a),
         args::Command::Batch(a) => commands::batch::run(a),
+        args::Command::Generate(a) => commands::generate::run(a),
     }
 }
 

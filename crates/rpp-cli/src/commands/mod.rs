@@ -4,6 +4,7 @@ pub mod batch;
 pub mod check;
 pub mod collide;
 pub mod fk;
+pub mod generate;
 pub mod ik;
 pub mod paper;
 pub mod plan;
