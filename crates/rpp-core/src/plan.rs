@@ -9,7 +9,7 @@ use crate::pose::{pose_from_xyz_rpy, rpy_to_rotation, wrap_deg};
 use crate::robot::{DhRowDeg, Robot};
 use crate::search::dyna_q::EpisodeStats;
 use nalgebra::UnitQuaternion;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
 
@@ -17,7 +17,7 @@ use std::fmt;
 pub const FORMAT: &str = "rpp-plan/1";
 
 /// The robot block: enough to check a plan on its own.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobotInfo {
     /// Preset or scene name of the arm.
     pub name: String,
@@ -67,7 +67,7 @@ impl RobotInfo {
 }
 
 /// The planner block.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlannerInfo {
     /// Phase-1 search.
     pub search: SearchKind,
@@ -82,10 +82,10 @@ pub struct PlannerInfo {
     /// Largest joint change between samples, degrees.
     pub max_joint_step_deg: f64,
     /// Post-processing after Phase 2 (SPEC §8.6); omitted when `none`.
-    #[serde(skip_serializing_if = "is_no_smoothing")]
+    #[serde(skip_serializing_if = "is_no_smoothing", default)]
     pub smoothing: Smoothing,
     /// Corner blend radius, metres (SPEC §8.6); omitted when 0.
-    #[serde(skip_serializing_if = "is_zero")]
+    #[serde(skip_serializing_if = "is_zero", default)]
     pub blend_radius_m: f64,
     /// RNG seed.
     pub seed: u64,
@@ -122,7 +122,7 @@ pub struct PlannerInfo {
 /// An obstacle as the plan JSON writes it (SPEC §7, §8.8): one primitive, world frame, metres. `name`
 /// only when the scene gave one; `quat_xyzw` (ROS order) only for an oriented box (never for an
 /// axis-aligned one, so such scenes write exactly what they always did) and always for a cylinder.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum ObstacleInfo {
     /// A ball.
@@ -205,7 +205,7 @@ impl From<&Obstacle> for ObstacleInfo {
 }
 
 /// The start block: a position, and in FP mode the given orientation.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StartInfo {
     /// Position, metres.
     pub position: [f64; 3],
@@ -215,7 +215,7 @@ pub struct StartInfo {
 }
 
 /// The target block.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TargetInfo {
     /// Position, metres.
     pub position: [f64; 3],
@@ -224,7 +224,7 @@ pub struct TargetInfo {
 }
 
 /// What every plan document carries, success or failure.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlanHeader {
     /// The scene's `name` (the file stem when it has none).
     pub scene: String,
@@ -243,7 +243,7 @@ pub struct PlanHeader {
 }
 
 /// One node of the path, in execution order.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Node {
     /// Lattice position, metres.
     pub position: [f64; 3],
@@ -254,7 +254,7 @@ pub struct Node {
 }
 
 /// One trajectory sample.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     /// Segment k runs from node k to node k+1.
     pub segment: usize,
@@ -268,7 +268,7 @@ pub struct Sample {
 }
 
 /// How far the reached pose is from the target.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PoseError {
     /// Position error, metres.
     pub position_m: f64,
@@ -277,7 +277,7 @@ pub struct PoseError {
 }
 
 /// Phase-1 figures.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Phase1Metrics {
     /// The search used.
     pub search: SearchKind,
@@ -298,7 +298,7 @@ pub struct Phase1Metrics {
 }
 
 /// Global Phase 2's figures (SPEC §8.1, §8.8).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Phase2Metrics {
     /// Vertices, (orientation, Θ) pairs, of the graph of the last Phase-1 path (all layers).
     pub vertices: usize,
@@ -315,7 +315,7 @@ pub struct Phase2Metrics {
 }
 
 /// Plan metrics (SPEC §7).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// Cartesian length of the node path, metres.
     pub path_length_m: f64,
@@ -361,7 +361,7 @@ pub struct Metrics {
 }
 
 /// What smoothing changed: the placed path's figures before it (the plan's own metrics are after).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SmoothingMetrics {
     /// Nodes before smoothing.
     pub nodes_before: usize,
@@ -486,7 +486,41 @@ struct PlanDoc<'a> {
     metrics: &'a Metrics,
 }
 
+/// What [`Plan::from_json`] reads: the document of [`Plan::to_json`] (`error` and any other field
+/// the header does not name are ignored).
+#[derive(Deserialize)]
+struct OwnedPlanDoc {
+    format: String,
+    status: String,
+    #[serde(flatten)]
+    header: PlanHeader,
+    nodes: Vec<Node>,
+    trajectory: Vec<Sample>,
+    metrics: Metrics,
+}
+
 impl Plan {
+    /// The plan of a document written by [`Plan::to_json`] (`format` [`FORMAT`], `status: "ok"`):
+    /// `from_json(p.to_json())?.to_json() == p.to_json()`. The learning curve is not in the
+    /// document; it comes back empty (Python's pickle carries it beside the JSON).
+    pub fn from_json(text: &str) -> crate::error::Result<Plan> {
+        let bad = |m: String| crate::error::RppError::InvalidInput(format!("not a plan document: {m}"));
+        let doc: OwnedPlanDoc = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
+        if doc.format != FORMAT {
+            return Err(bad(format!("`format` is {:?}, expected {FORMAT:?}", doc.format)));
+        }
+        if doc.status != "ok" {
+            return Err(bad(format!("`status` is {:?}, expected \"ok\"", doc.status)));
+        }
+        Ok(Plan {
+            header: doc.header,
+            nodes: doc.nodes,
+            trajectory: doc.trajectory,
+            metrics: doc.metrics,
+            learning_curve: Vec::new(),
+        })
+    }
+
     /// The tool point (world frame, metres) at every trajectory sample, by `robot`'s FK.
     pub fn tool_path(&self, robot: &Robot) -> Vec<[f64; 3]> {
         self.trajectory

@@ -21,6 +21,7 @@ fn _rpp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan::plan, m)?)?;
     m.add_function(wrap_pyfunction!(plan::check, m)?)?;
     m.add_function(wrap_pyfunction!(plan::plan_many, m)?)?;
+    m.add_function(wrap_pyfunction!(plan::generate, m)?)?;
     m.add("RppError", py.get_type::<errors::RppError>())?;
     m.add("SceneError", py.get_type::<errors::SceneError>())?;
     m.add("PlanningError", py.get_type::<errors::PlanningError>())?;

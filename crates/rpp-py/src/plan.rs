@@ -2,13 +2,14 @@
 //! dicts and the exact JSON document of the core (the one `rpp plan` writes).
 
 use crate::convert::{json_to_py, rows6};
-use crate::errors::{guard, planning_error, CallError};
+use crate::errors::{guard, planning_error, CallError, IntoPyResult};
 use crate::scene::PyScene;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rpp_core::plan::{Outcome, Plan};
+use rpp_core::search::dyna_q::EpisodeStats;
 use rpp_core::planner::{
     check as check_problem, plan_many as core_plan_many, plan_with, with_threads, PlanOptions, PlanProgress,
     Reachability,
@@ -117,6 +118,27 @@ impl PyPlan {
     /// The plan document `rpp-plan/1`, exactly as the core (and `rpp plan`) writes it.
     fn to_json(&self) -> String {
         self.inner.to_json()
+    }
+
+    /// The plan rebuilt from `to_json()` and its learning curve as `(steps, reached_goal,
+    /// greedy_steps)` rows (pickle's and `copy`'s way back).
+    #[staticmethod]
+    fn _from_json(text: &str, curve: Vec<(u32, bool, Option<u32>)>) -> PyResult<Self> {
+        let mut inner = Plan::from_json(text).py()?;
+        inner.learning_curve =
+            curve.into_iter().map(|(steps, reached_goal, greedy_steps)| EpisodeStats { steps, reached_goal, greedy_steps }).collect();
+        Ok(PyPlan { inner })
+    }
+
+    /// Pickle and `copy`: the plan travels as its JSON document and learning curve.
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (String, Vec<(u32, bool, Option<u32>)>))> {
+        let rebuild = py.get_type::<PyPlan>().getattr("_from_json")?;
+        let curve = self.inner.learning_curve.iter().map(|e| (e.steps, e.reached_goal, e.greedy_steps)).collect();
+        Ok((rebuild, (self.inner.to_json(), curve)))
     }
 
     fn __repr__(&self) -> String {
@@ -250,4 +272,14 @@ pub fn plan_many(py: Python<'_>, scenes: Vec<PyRef<'_, PyScene>>, threads: Optio
             Outcome::Failed(f) => Ok(planning_error(py, &f).value(py).clone().into_any().unbind()),
         })
         .collect()
+}
+
+/// Random scenes (SPEC §8.7, as `rpp generate`): `count` scenes for the preset `robot`, each with
+/// obstacles and a start and target the arm reaches without collision, deterministic in `seed`
+/// (the same list on any `threads`): the scenes of the files `rpp generate` writes.
+#[pyfunction]
+#[pyo3(signature = (count, seed, robot = "paper-6dof", threads = None))]
+pub fn generate(py: Python<'_>, count: usize, seed: u64, robot: &str, threads: Option<usize>) -> PyResult<Vec<PyScene>> {
+    let scenes = py.detach(|| guard(|| rpp_core::generate::generate(robot, count, seed, threads)))?;
+    Ok(scenes.into_iter().map(|g| PyScene { inner: g.problem }).collect())
 }
