@@ -18,6 +18,6 @@ python3 -m venv .venv
 .venv/bin/python -m pip install --quiet --upgrade pip
 .venv/bin/python -m pip install --quiet "maturin>=1.8,<2" "pytest>=8" "hypothesis>=6" "numpy>=1.24" "mypy>=1.10"
 # Builds the extension (release, abi3) from pyproject.toml; the `plot` extra brings matplotlib so
-# rpp.plot is tested too.
-.venv/bin/python -m pip install --quiet ".[plot]"
+# rpp.plot is tested too, the `ray` extra Ray so rpp.distributed is.
+.venv/bin/python -m pip install --quiet ".[plot,ray]"
 .venv/bin/python -m pytest -q tests

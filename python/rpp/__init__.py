@@ -9,7 +9,8 @@ kinematics and collision model through numpy arrays. Angles are in degrees, leng
 >>> plan.joints.shape[1]
 6
 
-Plotting lives in :mod:`rpp.plot` (``pip install rpp[plot]`` for matplotlib).
+Plotting lives in :mod:`rpp.plot` (``pip install rpp[plot]`` for matplotlib), planning on a Ray
+cluster in :mod:`rpp.distributed` (``pip install rpp[ray]``).
 """
 
 from rpp._rpp import (
@@ -23,6 +24,7 @@ from rpp._rpp import (
     UnsupportedRobotError,
     __version__,
     check,
+    generate,
     plan,
     plan_many,
 )
@@ -38,6 +40,7 @@ __all__ = [
     "UnsupportedRobotError",
     "__version__",
     "check",
+    "generate",
     "plan",
     "plan_many",
 ]

@@ -198,3 +198,7 @@ def check(scene: Scene) -> _SceneReport:
 
 def plan_many(scenes: Sequence[Scene], threads: int | None = None) -> list[Plan | PlanningError]:
     """Plans many scenes with the GIL released; each entry is the scene's Plan or its PlanningError."""
+
+def generate(count: int, seed: int, robot: str = "paper-6dof", threads: int | None = None) -> list[Scene]:
+    """Random scenes (as ``rpp generate``): obstacles, a reachable collision-free start and target;
+    deterministic in ``seed`` on any ``threads``."""
