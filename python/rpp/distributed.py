@@ -18,6 +18,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
+from rpp._extras import require
+
 if TYPE_CHECKING:
     from rpp._rpp import Plan, PlanningError, Scene
 
@@ -29,13 +31,7 @@ DEFAULT_BATCH_SIZE = 16
 
 def _ray() -> Any:
     """The ``ray`` module, imported on first use so that ``import rpp`` never needs it."""
-    try:
-        import ray
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "rpp.distributed needs Ray; install it with `pip install rpp[ray]` (or `pip install ray`)"
-        ) from e
-    return ray
+    return require("ray", "ray", "rpp.distributed")
 
 
 def _plan_batch(scenes: list[Scene], threads: int | None) -> list[Plan | PlanningError]:

@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rpp._extras import require
+
 if TYPE_CHECKING:
     from rpp._rpp import Plan, Robot, Scene
 
@@ -25,13 +27,7 @@ __all__ = ["plot_arm", "plot_joints", "plot_path"]
 
 def _pyplot() -> Any:
     """matplotlib.pyplot, imported on first use so that ``import rpp`` never needs it."""
-    try:
-        import matplotlib.pyplot as plt
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "rpp.plot needs matplotlib; install it with `pip install rpp[plot]` (or `pip install matplotlib`)"
-        ) from e
-    return plt
+    return require("matplotlib.pyplot", "plot", "rpp.plot", package="matplotlib")
 
 
 def _axes3d(ax: Any) -> Any:

@@ -143,8 +143,7 @@ fn draw(robot: &str, arm: &Robot, step: f64, name: &str, rng: &mut ChaCha8Rng) -
     if dist(start, target) < 2.0 * step - 1e-9 {
         return None;
     }
-    let rpy = rotation_to_rpy(&arm.fk(&q).rotation.to_rotation_matrix())
-        .map(|a| tidy(a.to_degrees().round()));
+    let rpy = rotation_to_rpy(&arm.fk(&q).rotation.to_rotation_matrix()).map(|a| tidy(a.to_degrees().round()));
     let h = tidy(HALF_CELLS as f64 * step);
     let scene_seed: u32 = rng.random();
     let mut obstacles = String::new();
@@ -171,8 +170,11 @@ fn draw(robot: &str, arm: &Robot, step: f64, name: &str, rng: &mut ChaCha8Rng) -
         if k < n_spheres {
             obstacles += &format!("\n[[obstacles]]\nkind = \"sphere\"\ncenter = {}\nradius = {size:?}\n", fmt3(center));
         } else {
-            obstacles +=
-                &format!("\n[[obstacles]]\nkind = \"box\"\ncenter = {}\nhalf_extents = {}\n", fmt3(center), fmt3([size; 3]));
+            obstacles += &format!(
+                "\n[[obstacles]]\nkind = \"box\"\ncenter = {}\nhalf_extents = {}\n",
+                fmt3(center),
+                fmt3([size; 3])
+            );
         }
     }
     Some(format!(

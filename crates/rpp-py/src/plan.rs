@@ -9,11 +9,11 @@ use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rpp_core::plan::{Outcome, Plan};
-use rpp_core::search::dyna_q::EpisodeStats;
 use rpp_core::planner::{
     check as check_problem, plan_many as core_plan_many, plan_with, with_threads, PlanOptions, PlanProgress,
     Reachability,
 };
+use rpp_core::search::dyna_q::EpisodeStats;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use std::time::Duration;
@@ -125,8 +125,10 @@ impl PyPlan {
     #[staticmethod]
     fn _from_json(text: &str, curve: Vec<(u32, bool, Option<u32>)>) -> PyResult<Self> {
         let mut inner = Plan::from_json(text).py()?;
-        inner.learning_curve =
-            curve.into_iter().map(|(steps, reached_goal, greedy_steps)| EpisodeStats { steps, reached_goal, greedy_steps }).collect();
+        inner.learning_curve = curve
+            .into_iter()
+            .map(|(steps, reached_goal, greedy_steps)| EpisodeStats { steps, reached_goal, greedy_steps })
+            .collect();
         Ok(PyPlan { inner })
     }
 
@@ -279,7 +281,13 @@ pub fn plan_many(py: Python<'_>, scenes: Vec<PyRef<'_, PyScene>>, threads: Optio
 /// (the same list on any `threads`): the scenes of the files `rpp generate` writes.
 #[pyfunction]
 #[pyo3(signature = (count, seed, robot = "paper-6dof", threads = None))]
-pub fn generate(py: Python<'_>, count: usize, seed: u64, robot: &str, threads: Option<usize>) -> PyResult<Vec<PyScene>> {
+pub fn generate(
+    py: Python<'_>,
+    count: usize,
+    seed: u64,
+    robot: &str,
+    threads: Option<usize>,
+) -> PyResult<Vec<PyScene>> {
     let scenes = py.detach(|| guard(|| rpp_core::generate::generate(robot, count, seed, threads)))?;
     Ok(scenes.into_iter().map(|g| PyScene { inner: g.problem }).collect())
 }
