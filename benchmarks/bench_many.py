@@ -19,6 +19,7 @@ import argparse
 import time
 
 import rpp
+import rpp.distributed
 
 
 def timed(f):
@@ -48,8 +49,6 @@ def main() -> None:
     if args.no_ray:
         return
     import ray
-
-    import rpp.distributed
 
     _, ts, _ = timed(lambda: ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False))
     print(f"ray.init      {ts:7.2f} s (not counted below)")
