@@ -42,7 +42,10 @@ def test_ray_gives_the_local_plan_many_list(local_ray):
     assert isinstance(remote[17], rpp.PlanningError) and remote[17].kind == local[17].kind
     assert remote[17].blocked == local[17].blocked
     assert sum(isinstance(r, rpp.Plan) for r in remote) >= 30
-    # A batch larger than the list, one task; the running Ray session is reused (no second init).
+    # Tasks of 2 threads (2 CPUs each); a batch larger than the list, one task. The running Ray
+    # session is reused (no second init).
+    two = rpp.distributed.plan_many(scenes[10:20], batch_size=4, threads=2)
+    assert [doc(r) for r in two] == [doc(r) for r in local[10:20]]
     assert [doc(r) for r in rpp.distributed.plan_many(scenes[:5], batch_size=100)] == [doc(r) for r in local[:5]]
     assert rpp.distributed.plan_many([]) == []
 

@@ -32,7 +32,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-/// Lattice steps from the centre to a face of the workspace cube.
+/// Lattice steps from the centre to a face of the workspace cube; also the reach over the step.
 const HALF_CELLS: i64 = 5;
 
 /// Draws per scene before `generate` gives up on it (an arm that reaches almost nothing).
@@ -60,9 +60,109 @@ pub fn generate(robot: &str, count: usize, seed: u64, threads: Option<usize>) ->
     if count > MAX_COUNT {
         return Err(RppError::InvalidInput(format!("count must be at most {MAX_COUNT}, got {count}")));
     }
-    let arm = Robot::preset(robot)?;
-    let step = lattice_step(&arm);
-    with_threads(threads, || (0..count).into_par_iter().map(|i| one(robot, &arm, step, seed, i as u64)).collect())
+    let setup = Setup::new(robot)?;
+    with_threads(threads, || (0..count).into_par_iter().map(|i| setup.scene(seed, i as u64)).collect())
+}
+
+/// What every scene of one call shares: the preset's name, the arm and the lattice step.
+struct Setup<'a> {
+    robot: &'a str,
+    arm: Robot,
+    step: f64,
+}
+
+impl<'a> Setup<'a> {
+    fn new(robot: &'a str) -> Result<Self> {
+        let arm = Robot::preset(robot)?;
+        let step = lattice_step(&arm);
+        Ok(Setup { robot, arm, step })
+    }
+
+    /// Scene `index` of `seed`.
+    fn scene(&self, seed: u64, index: u64) -> Result<GeneratedScene> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(index);
+        let name = format!("gen-{seed}-{index:04}");
+        for _ in 0..MAX_ATTEMPTS {
+            let Some(text) = self.draw(&name, &mut rng) else { continue };
+            let Ok(scene) = Scene::from_toml_str(&text, &name) else { continue };
+            let Ok(problem) = Problem::new(scene) else { continue };
+            let (start, target) = reachability_of_end_points(&problem);
+            if start.feasible_orientations > 0 && target.feasible_orientations > 0 {
+                return Ok(GeneratedScene { name, toml: text, problem });
+            }
+        }
+        Err(RppError::InvalidInput(format!(
+            "robot `{}`: no scene with a reachable, collision-free start and target in {MAX_ATTEMPTS} draws \
+             (seed {seed}, scene {index})",
+            self.robot
+        )))
+    }
+
+    /// A lattice point near the tool point of a random configuration, inside the cube, or None.
+    fn lattice_point(&self, rng: &mut ChaCha8Rng) -> (Option<[f64; 3]>, [f64; 6]) {
+        let q = random_q(&self.arm, rng);
+        let p = tool_point(&self.arm, &q);
+        let k = [p.x, p.y, p.z].map(|c| (c / self.step).round() as i64);
+        let inside = k.iter().all(|c| c.abs() <= HALF_CELLS);
+        (inside.then(|| k.map(|c| tidy(c as f64 * self.step))), q)
+    }
+
+    /// One candidate scene's TOML text, or None when the draw is degenerate.
+    fn draw(&self, name: &str, rng: &mut ChaCha8Rng) -> Option<String> {
+        let (robot, arm, step) = (self.robot, &self.arm, self.step);
+        let (start, _) = self.lattice_point(rng);
+        let (target, q) = self.lattice_point(rng);
+        let (start, target) = (start?, target?);
+        if dist(start, target) < 2.0 * step - 1e-9 {
+            return None;
+        }
+        let rpy = rotation_to_rpy(&arm.fk(&q).rotation.to_rotation_matrix()).map(|a| tidy(a.to_degrees().round()));
+        let h = tidy(HALF_CELLS as f64 * step);
+        let scene_seed: u32 = rng.random();
+        let mut obstacles = String::new();
+        let n_spheres = rng.random_range(2..=8);
+        let n_boxes = rng.random_range(0..=2);
+        for k in 0..n_spheres + n_boxes {
+            // Every other obstacle near the straight line from the start to the target, where it is
+            // in the way; the rest anywhere in the box.
+            let center = if k % 2 == 0 {
+                let u: f64 = rng.random();
+                std::array::from_fn(|c| {
+                    let on_line = start[c] + u * (target[c] - start[c]);
+                    tidy((on_line + rng.random_range(-1.5..=1.5) * step).clamp(-h, h))
+                })
+            } else {
+                [0; 3].map(|_| tidy(rng.random_range(-h..=h)))
+            };
+            let size = tidy(rng.random_range(0.3..=0.9) * step);
+            // A box's corner is √3 half-extents from its centre.
+            let extent = if k < n_spheres { size } else { size * 3f64.sqrt() };
+            if dist(center, start) < extent + step || dist(center, target) < extent + step {
+                continue;
+            }
+            if k < n_spheres {
+                obstacles +=
+                    &format!("\n[[obstacles]]\nkind = \"sphere\"\ncenter = {}\nradius = {size:?}\n", fmt3(center));
+            } else {
+                obstacles += &format!(
+                    "\n[[obstacles]]\nkind = \"box\"\ncenter = {}\nhalf_extents = {}\n",
+                    fmt3(center),
+                    fmt3([size; 3])
+                );
+            }
+        }
+        Some(format!(
+            "# rpp generate: scene {name}\nname = \"{name}\"\nseed = {scene_seed}\n\n[robot]\npreset = \"{robot}\"\n\n\
+             [workspace]\nstep = {step:?}\nmin = {lo}\nmax = {hi}\n\n[start]\nposition = {start}\n\n\
+             [target]\nposition = {target}\nrpy_deg = {rpy}\n{obstacles}\n[planner]\nsearch = \"astar\"\n",
+            lo = fmt3([-h; 3]),
+            hi = fmt3([h; 3]),
+            start = fmt3(start),
+            target = fmt3(target),
+            rpy = fmt3(rpy),
+        ))
+    }
 }
 
 /// The lattice step for an arm: its reach / [`HALF_CELLS`], rounded down to 1, 2 or 5 × 10^k.
@@ -98,93 +198,10 @@ fn tidy(x: f64) -> f64 {
     }
 }
 
-/// A lattice point near the tool point of a random configuration, inside the cube, or None.
-fn lattice_point(arm: &Robot, step: f64, rng: &mut ChaCha8Rng) -> (Option<[f64; 3]>, [f64; 6]) {
-    let q = random_q(arm, rng);
-    let p = tool_point(arm, &q);
-    let k = [p.x, p.y, p.z].map(|c| (c / step).round() as i64);
-    let inside = k.iter().all(|c| c.abs() <= HALF_CELLS);
-    (inside.then(|| k.map(|c| tidy(c as f64 * step))), q)
-}
-
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
 fn fmt3(v: [f64; 3]) -> String {
     format!("[{:?}, {:?}, {:?}]", v[0], v[1], v[2])
-}
-
-/// Scene `index` of `seed`.
-fn one(robot: &str, arm: &Robot, step: f64, seed: u64, index: u64) -> Result<GeneratedScene> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(index);
-    let name = format!("gen-{seed}-{index:04}");
-    for _ in 0..MAX_ATTEMPTS {
-        let Some(text) = draw(robot, arm, step, &name, &mut rng) else { continue };
-        let Ok(scene) = Scene::from_toml_str(&text, &name) else { continue };
-        let Ok(problem) = Problem::new(scene) else { continue };
-        let (start, target) = reachability_of_end_points(&problem);
-        if start.feasible_orientations > 0 && target.feasible_orientations > 0 {
-            return Ok(GeneratedScene { name, toml: text, problem });
-        }
-    }
-    Err(RppError::InvalidInput(format!(
-        "robot `{robot}`: no scene with a reachable, collision-free start and target in {MAX_ATTEMPTS} draws \
-         (seed {seed}, scene {index})"
-    )))
-}
-
-/// One candidate scene's TOML text, or None when the draw is degenerate.
-fn draw(robot: &str, arm: &Robot, step: f64, name: &str, rng: &mut ChaCha8Rng) -> Option<String> {
-    let (start, _) = lattice_point(arm, step, rng);
-    let (target, q) = lattice_point(arm, step, rng);
-    let (start, target) = (start?, target?);
-    if dist(start, target) < 2.0 * step - 1e-9 {
-        return None;
-    }
-    let rpy = rotation_to_rpy(&arm.fk(&q).rotation.to_rotation_matrix()).map(|a| tidy(a.to_degrees().round()));
-    let h = tidy(HALF_CELLS as f64 * step);
-    let scene_seed: u32 = rng.random();
-    let mut obstacles = String::new();
-    let n_spheres = rng.random_range(2..=8);
-    let n_boxes = rng.random_range(0..=2);
-    for k in 0..n_spheres + n_boxes {
-        // Every other obstacle near the straight line from the start to the target, where it is
-        // in the way; the rest anywhere in the box.
-        let center = if k % 2 == 0 {
-            let u: f64 = rng.random();
-            std::array::from_fn(|c| {
-                let on_line = start[c] + u * (target[c] - start[c]);
-                tidy((on_line + rng.random_range(-1.5..=1.5) * step).clamp(-h, h))
-            })
-        } else {
-            [0; 3].map(|_| tidy(rng.random_range(-h..=h)))
-        };
-        let size = tidy(rng.random_range(0.3..=0.9) * step);
-        // A box's corner is √3 half-extents from its centre.
-        let extent = if k < n_spheres { size } else { size * 3f64.sqrt() };
-        if dist(center, start) < extent + step || dist(center, target) < extent + step {
-            continue;
-        }
-        if k < n_spheres {
-            obstacles += &format!("\n[[obstacles]]\nkind = \"sphere\"\ncenter = {}\nradius = {size:?}\n", fmt3(center));
-        } else {
-            obstacles += &format!(
-                "\n[[obstacles]]\nkind = \"box\"\ncenter = {}\nhalf_extents = {}\n",
-                fmt3(center),
-                fmt3([size; 3])
-            );
-        }
-    }
-    Some(format!(
-        "# rpp generate: scene {name}\nname = \"{name}\"\nseed = {scene_seed}\n\n[robot]\npreset = \"{robot}\"\n\n\
-         [workspace]\nstep = {step:?}\nmin = {lo}\nmax = {hi}\n\n[start]\nposition = {start}\n\n\
-         [target]\nposition = {target}\nrpy_deg = {rpy}\n{obstacles}\n[planner]\nsearch = \"astar\"\n",
-        lo = fmt3([-h; 3]),
-        hi = fmt3([h; 3]),
-        start = fmt3(start),
-        target = fmt3(target),
-        rpy = fmt3(rpy),
-    ))
 }
