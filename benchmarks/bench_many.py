@@ -16,6 +16,8 @@ other processes).
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import time
 
 import rpp
@@ -46,6 +48,16 @@ def main() -> None:
     two, t2, c2 = timed(lambda: rpp.plan_many(scenes, threads=2))
     print(f"plan_many  2  {t2:7.2f} s  {args.count / t2:7.1f} plans/s  (cpu {c2:.2f} s)  speed-up {t1 / t2:.2f}x")
     assert [r.to_json().count("\n") for r in two] == [r.to_json().count("\n") for r in serial]
+    # What two free cores allow: the serial run's per-scene times dealt, in input order, to
+    # whichever of two workers is free first (the longest scenes bound the speed-up).
+    times = [json.loads(r.to_json())["metrics"]["total_time_s"] for r in serial]
+    workers = [0.0, 0.0]
+    for t in times:
+        workers[workers.index(min(workers))] += t
+    print(
+        f"               2 free cores at most {sum(times) / max(workers):.2f}x (longest scene {max(times):.2f} s of "
+        f"{sum(times):.1f} s); load average now {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs"
+    )
     if args.no_ray:
         return
     import ray
