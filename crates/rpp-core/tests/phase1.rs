@@ -405,3 +405,41 @@ fn dyna_q_errors() {
     let r = train(&su.problem(), &DynaQParams { alpha: 1.5, ..DynaQParams::default() }, None);
     assert!(matches!(r, Err(Phase1Error::InvalidProblem(_))));
 }
+
+/// A mask asked state by state that records what was asked (SPEC §8.2's lazy pruning).
+struct Counting<'a> {
+    mask: &'a [bool],
+    asked: std::sync::Mutex<std::collections::BTreeSet<usize>>,
+}
+
+impl rpp_core::search::BlockedStates for Counting<'_> {
+    fn is_blocked(&self, s: usize) -> bool {
+        self.asked.lock().unwrap().insert(s);
+        self.mask[s]
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+    #[test]
+    fn lazy_blocking_gives_the_eager_path((l, blocked, start, goal) in small_problem()) {
+        let p = Phase1Problem { lattice: &l, blocked: &blocked, start, goal };
+        let lazy = Counting { mask: &blocked, asked: Default::default() };
+        prop_assert_eq!(rpp_core::search::astar::astar_on(&l, &lazy, start, goal).ok(), astar(&p).ok());
+        prop_assert_eq!(rpp_core::search::astar::min_steps_on(&l, &lazy, start, goal), min_steps(&p));
+    }
+}
+
+#[test]
+fn lazy_astar_asks_only_near_the_path() {
+    // An open 41³ lattice (68,921 states, the 0.05 m over 2 m of SPEC §8.2): a corner-to-corner
+    // A* asks the states next to the straight path, a tiny share of the lattice.
+    let l = Lattice::new([0.0; 3], [2.0; 3], 0.05).unwrap();
+    assert_eq!(l.len(), 68_921);
+    let mask = vec![false; l.len()];
+    let lazy = Counting { mask: &mask, asked: Default::default() };
+    let path = rpp_core::search::astar::astar_on(&l, &lazy, 0, l.len() - 1).unwrap();
+    assert_eq!(path.states.len(), 41);
+    let asked = lazy.asked.lock().unwrap().len();
+    assert!(asked < 2_000, "asked {asked} of {} states", l.len());
+}
