@@ -165,16 +165,29 @@ def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
     return np.linalg.norm(p - (a + t[..., None] * d), axis=-1)
 
 
-def segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Exact distance from segments a-b to the box [lo, hi].
+def quat_matrix(q_xyzw) -> np.ndarray:
+    """Rotation matrix of a unit quaternion given in ROS order (x, y, z, w)."""
+    x, y, z, w = (float(v) for v in q_xyzw)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def segment_convex_distance(a: np.ndarray, b: np.ndarray, point_distance) -> np.ndarray:
+    """Exact distance from segments a-b to a convex set given by its point distance.
 
     The distance from `a + t (b - a)` to a convex set is convex in t, so a golden-section search on
     [0, 1] converges to its minimum; 90 iterations shrink the bracket below 1e-18.
     """
 
     def f(t):
-        p = a + t[:, None] * (b - a)
-        return np.linalg.norm(p - np.clip(p, lo, hi), axis=1)
+        return point_distance(a + t[:, None] * (b - a))
 
     n = a.shape[0]
     lo_t, hi_t = np.zeros(n), np.ones(n)
@@ -186,6 +199,58 @@ def segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.nd
         hi_t = np.where(left, m2, hi_t)
         lo_t = np.where(left, lo_t, m1)
     return np.minimum.reduce([f(np.zeros(n)), f(np.ones(n)), f((lo_t + hi_t) / 2.0)])
+
+
+def segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Exact distance from segments a-b to the axis-aligned box [lo, hi]."""
+    return segment_convex_distance(a, b, lambda p: np.linalg.norm(p - np.clip(p, lo, hi), axis=1))
+
+
+def obstacle_point_distance(ob: dict):
+    """(distance from points (n, 3) to the obstacle's solid, extra radius): SPEC §8.3 shapes.
+
+    Spheres and capsules are reduced to their centre point / segment with the radius returned
+    apart; boxes and cylinders are solids in their own frame (`quat_xyzw`, identity when absent).
+    """
+    kind = ob["kind"]
+    if kind == "sphere":
+        c = _vec(ob["center"], 3)
+        return (lambda p: np.linalg.norm(p - c, axis=1)), float(ob["radius"])
+    if kind == "capsule":
+        ca, cb = _vec(ob["a"], 3)[None, :], _vec(ob["b"], 3)[None, :]
+        return (lambda p: point_segment_distance(p, ca, cb)), float(ob["radius"])
+    c = _vec(ob["center"], 3)
+    r = quat_matrix(ob["quat_xyzw"]) if ob.get("quat_xyzw") is not None else np.eye(3)
+
+    def local(p):
+        return (p - c) @ r  # rows: R^T (p - c)
+
+    if kind == "box":
+        h = _vec(ob["half_extents"], 3)
+        return (lambda p: np.linalg.norm(local(p) - np.clip(local(p), -h, h), axis=1)), 0.0
+    if kind == "cylinder":
+        rad, half = float(ob["radius"]), float(ob["length"]) / 2.0
+
+        def cyl(p):
+            q = local(p)
+            dr = np.maximum(np.linalg.norm(q[:, :2], axis=1) - rad, 0.0)
+            dz = np.maximum(np.abs(q[:, 2]) - half, 0.0)
+            return np.hypot(dr, dz)
+
+        return cyl, 0.0
+    return None
+
+
+def segment_obstacle_distance(a: np.ndarray, b: np.ndarray, ob: dict):
+    """(distance from segments a-b to the obstacle's core, the obstacle's own radius) or None for
+    an unknown kind."""
+    got = obstacle_point_distance(ob)
+    if got is None:
+        return None
+    fn, extra = got
+    if ob["kind"] == "sphere":
+        return point_segment_distance(_vec(ob["center"], 3)[None, :], a, b), extra
+    return segment_convex_distance(a, b, fn), extra
 
 
 def wrap180(x):
@@ -324,12 +389,38 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
         rep.add("nodes", f"first node {npos[0].tolist()} is not the start {start.tolist()}")
     if np.max(np.abs(npos[-1] - target)) > POS_TOL:
         rep.add("nodes", f"last node {npos[-1].tolist()} is not the target {target.tolist()}")
+    # SPEC §8.2: an end off the lattice is joined to its anchor, a corner of its lattice cell, by a
+    # straight connector that keeps the end-effector point outside every obstacle.
+    connectors = set()
+    for which, t_end, t_anchor in (("start", 0, 1), ("target", len(nodes) - 1, len(nodes) - 2)):
+        anchor = doc[which].get("anchor")
+        if anchor is None:
+            continue
+        anchor = _vec(anchor, 3)
+        connectors.add(min(t_end, t_anchor))
+        if np.max(np.abs(npos[t_anchor] - anchor)) > POS_TOL:
+            rep.add("nodes", f"{which}.anchor {anchor.tolist()} is not the node next to the {which} ({npos[t_anchor].tolist()})")
+        end = npos[t_end]
+        if np.any(np.abs(anchor - end) > step + POS_TOL):
+            rep.add("nodes", f"{which}.anchor {anchor.tolist()} is not a corner of the lattice cell of {end.tolist()}")
+        for ob in doc.get("obstacles", []):
+            got = obstacle_point_distance(ob)
+            if got is not None:
+                fn, extra = got
+                dist = segment_convex_distance(end[None, :], anchor[None, :], fn)
+                if float(dist[0]) <= extra:
+                    rep.add("obstacle", f"the connector {end.tolist()} -> {anchor.tolist()} touches obstacle {ob}")
     for t in range(len(nodes) - 1):
+        if t in connectors:
+            continue
         d = (npos[t + 1] - npos[t]) / step
         if np.max(np.abs(d - np.round(d))) > 1e-6 or np.max(np.abs(np.round(d))) > 1 or np.all(np.round(d) == 0):
             rep.add("nodes", f"nodes {t}->{t + 1} {npos[t].tolist()} -> {npos[t + 1].tolist()} are not lattice neighbours (step {step})")
-    _, first_idx = np.unique(np.round(npos / step).astype(np.int64), axis=0, return_index=True)
-    if len(first_idx) != len(nodes):
+    on_lattice = [t for t in range(len(nodes)) if not (
+        (t == 0 and doc["start"].get("anchor") is not None)
+        or (t == len(nodes) - 1 and doc["target"].get("anchor") is not None))]
+    _, first_idx = np.unique(np.round(npos[on_lattice] / step).astype(np.int64), axis=0, return_index=True)
+    if len(first_idx) != len(on_lattice):
         rep.add("nodes", "the path visits a lattice point twice")
     frames_n = fk_frames(dh, nq)
     fk_p = frames_n[:, 6, :3, 3]
@@ -359,14 +450,13 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     obstacles = doc.get("obstacles", [])
     for t in range(len(nodes)):
         for j, ob in enumerate(obstacles):
-            if ob["kind"] == "sphere":
-                if np.linalg.norm(npos[t] - _vec(ob["center"], 3)) <= ob["radius"]:
-                    rep.add("obstacle", f"node {t} {npos[t].tolist()} lies in sphere obstacle {j} {ob}")
-            elif ob["kind"] == "box":
-                if np.all(np.abs(npos[t] - _vec(ob["center"], 3)) <= _vec(ob["half_extents"], 3)):
-                    rep.add("obstacle", f"node {t} {npos[t].tolist()} lies in box obstacle {j} {ob}")
-            else:
+            got = obstacle_point_distance(ob)
+            if got is None:
                 rep.add("schema", f"obstacle {j} has unknown kind {ob.get('kind')!r}")
+                continue
+            fn, extra = got
+            if float(fn(npos[t][None, :])[0]) <= extra:
+                rep.add("obstacle", f"node {t} {npos[t].tolist()} lies in {ob['kind']} obstacle {j} {ob}")
 
     # ---- trajectory
     if not traj:
@@ -403,15 +493,10 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     for j, ob in enumerate(obstacles):
         for a, b, link, label in segs:
             r = radii[link - 1]
-            if ob["kind"] == "sphere":
-                dist = point_segment_distance(_vec(ob["center"], 3)[None, :], a, b)
-                lim = r + ob["radius"]
-            elif ob["kind"] == "box":
-                c, h = _vec(ob["center"], 3), _vec(ob["half_extents"], 3)
-                dist = segment_box_distance(a, b, c - h, c + h)
-                lim = r
-            else:
+            got = segment_obstacle_distance(a, b, ob)
+            if got is None:
                 continue
+            dist, lim = got[0], r + got[1]
             for i in np.nonzero(dist <= lim + CONTACT_TOL)[0]:
                 rep.add(
                     "collision",
@@ -516,13 +601,10 @@ def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep):
     for j, ob in enumerate(obstacles):
         for a, b, link, label in segment_points(frames, dh, model, k):
             r = radii[link - 1]
-            if ob["kind"] == "sphere":
-                dist, lim = point_segment_distance(_vec(ob["center"], 3)[None, :], a, b), r + ob["radius"]
-            elif ob["kind"] == "box":
-                c, h = _vec(ob["center"], 3), _vec(ob["half_extents"], 3)
-                dist, lim = segment_box_distance(a, b, c - h, c + h), r
-            else:
+            got = segment_obstacle_distance(a, b, ob)
+            if got is None:
                 continue
+            dist, lim = got[0], r + got[1]
             hit = dist <= lim + CONTACT_TOL
             for i in np.unique(owner[hit]):
                 sel = hit & (owner == i)
@@ -582,11 +664,9 @@ def find_valid_configuration(doc: dict, position, rpy_deg, seeds: int = 400, rng
     ok &= np.abs(jacobian_det(f)) > float(robot["singularity_eps"])
     for ob in doc.get("obstacles", []):
         for a, b, link, _ in segment_points(f, dh, robot.get("collision_model", "full"), float(robot.get("safety_factor", 1.0))):
-            if ob["kind"] == "sphere":
-                ok &= point_segment_distance(_vec(ob["center"], 3)[None, :], a, b) > radii[link - 1] + ob["radius"]
-            elif ob["kind"] == "box":
-                c, h = _vec(ob["center"], 3), _vec(ob["half_extents"], 3)
-                ok &= segment_box_distance(a, b, c - h, c + h) > radii[link - 1]
+            got = segment_obstacle_distance(a, b, ob)
+            if got is not None:
+                ok &= got[0] > radii[link - 1] + got[1]
     hits = np.nonzero(ok)[0]
     return qd[hits[0]] if len(hits) else None
 

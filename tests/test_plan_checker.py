@@ -580,3 +580,56 @@ def test_cli_entry_point(good_plan, tmp_path):
     p.write_text(json.dumps(bad))
     r = subprocess.run([sys.executable, str(Path(pc.__file__)), str(p)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 1 and "path_length_m" in r.stdout
+
+
+# ------------------------------------------------------------ real cells (SPEC §8.2, §8.3)
+
+CELLS = sorted((ROOT / "scenes" / "cells").glob("*.toml"))
+
+
+@pytest.mark.parametrize("scene", CELLS, ids=[p.stem for p in CELLS])
+def test_cell_scene_plans_pass_the_checker(rpp_bin, tmp_path, scene):
+    """The bundled UR5 cells (rotated boxes, a MoveIt YAML, cylinders, a capsule; ends off the
+    lattice) plan with A* and pass the independent checker, ending exactly at the target."""
+    rc, doc, err, _ = run_plan(rpp_bin, scene, tmp_path / "plan.json", "--search", "astar")
+    assert rc == 0, f"{scene.name}: exit {rc}: {err}"
+    assert_plan_valid(rc, doc, err, scene)
+    assert doc["target"].get("anchor") is not None and doc["start"].get("anchor") is not None
+    assert doc["nodes"][-1]["position"] == doc["target"]["position"]
+    assert doc["nodes"][0]["position"] == doc["start"]["position"]
+    assert doc["metrics"]["target_pose_error"]["position_m"] <= 1e-9
+    assert doc["metrics"]["target_pose_error"]["rotation_deg"] <= 1e-9
+    kinds = {o["kind"] for o in doc["obstacles"]}
+    assert kinds & {"cylinder", "capsule"} or any(o.get("quat_xyzw") for o in doc["obstacles"])
+
+
+def test_segment_distance_to_rotated_box_cylinder_capsule():
+    """Worked by hand: a box turned 90° about z swaps its x and y extents; a cylinder along z; a
+    capsule's distance is to its axis segment minus nothing (the radius is returned apart)."""
+    a, b = np.array([[0.0, 0.5, 0.0]]), np.array([[0.0, 2.0, 0.0]])
+    box = {"kind": "box", "center": [0, 0, 0], "half_extents": [0.3, 0.1, 0.1]}
+    turned = dict(box, quat_xyzw=[0.0, 0.0, math.sin(math.pi / 4), math.cos(math.pi / 4)])
+    assert abs(pc.segment_obstacle_distance(a, b, box)[0][0] - 0.4) < 1e-9
+    assert abs(pc.segment_obstacle_distance(a, b, turned)[0][0] - 0.2) < 1e-9
+    cyl = {"kind": "cylinder", "center": [0, 0, 0], "radius": 0.2, "length": 1.0}
+    assert abs(pc.segment_obstacle_distance(a, b, cyl)[0][0] - 0.3) < 1e-9
+    cap = {"kind": "capsule", "a": [-1, 0, 0], "b": [1, 0, 0], "radius": 0.1}
+    d, extra = pc.segment_obstacle_distance(a, b, cap)
+    assert abs(d[0] - 0.5) < 1e-9 and extra == 0.1
+
+
+def test_checker_catches_a_bad_anchor_and_a_blocked_connector(rpp_bin, tmp_path):
+    scene = ROOT / "scenes" / "cells" / "shelf.toml"
+    rc, doc, err, _ = run_plan(rpp_bin, scene, tmp_path / "plan.json", "--search", "astar")
+    assert rc == 0, err
+
+    def far_anchor(d):
+        d["target"]["anchor"] = [v + 0.5 for v in d["target"]["anchor"]]
+
+    def cylinder_on_connector(d):
+        t, an = np.array(d["target"]["position"]), np.array(d["target"]["anchor"])
+        mid = ((t + an) / 2).tolist()
+        d["obstacles"].append({"kind": "cylinder", "center": mid, "radius": 0.002, "length": 0.01})
+
+    assert "nodes" in _kinds(_tamper(doc, far_anchor))
+    assert "obstacle" in _kinds(_tamper(doc, cylinder_on_connector))
