@@ -1,7 +1,7 @@
 """Type stubs of the extension module ``rpp._rpp`` (every public name; see ``rpp.__all__``)."""
 
 from os import PathLike
-from typing import Any, Callable, Mapping, Sequence, TypedDict, final
+from typing import Any, Callable, Mapping, NotRequired, Sequence, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -43,6 +43,8 @@ class _Reachability(TypedDict):
     within_limits: int
     non_singular: int
     collision_free: int
+    anchor: NotRequired[list[float] | None]
+    """SPEC §8.2: present for an end off the lattice, its first anchor (None: no anchor)."""
 
 class _SceneReport(TypedDict):
     scene: str

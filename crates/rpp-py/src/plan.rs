@@ -177,6 +177,10 @@ pub fn check<'py>(py: Python<'py>, scene: &PyScene) -> PyResult<Bound<'py, PyDic
         d.set_item("within_limits", r.within_limits)?;
         d.set_item("non_singular", r.non_singular)?;
         d.set_item("collision_free", r.collision_free)?;
+        if !r.on_lattice {
+            // SPEC §8.2: the first anchor of an off-lattice end (None: no anchor).
+            d.set_item("anchor", r.anchor.map(|a| a.to_vec()))?;
+        }
         Ok(d)
     };
     let d = PyDict::new(py);

@@ -46,6 +46,9 @@ struct ReachDoc {
     within_limits: usize,
     non_singular: usize,
     collision_free: usize,
+    /// SPEC §8.2: the first anchor, present when the point is off the lattice (null: no anchor).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    anchor: Option<Option<[f64; 3]>>,
 }
 
 impl From<&Reachability> for ReachDoc {
@@ -58,6 +61,7 @@ impl From<&Reachability> for ReachDoc {
             within_limits: r.within_limits,
             non_singular: r.non_singular,
             collision_free: r.collision_free,
+            anchor: (!r.on_lattice).then_some(r.anchor),
         }
     }
 }
@@ -99,6 +103,13 @@ fn to_text(scene: &Scene, r: &SceneReport) -> String {
     t.push_str(&reach_text("start ", &r.start));
     t.push_str(&reach_text("target", &r.target));
     for (name, x) in [("start", &r.start), ("target", &r.target)] {
+        match (x.on_lattice, x.anchor) {
+            (true, _) => {}
+            (false, Some(a)) => t.push_str(&format!("{name} is off the lattice: anchor [{}]\n", nums(&a, 2, ", "))),
+            (false, None) => t.push_str(&format!(
+                "note: the {name} is off the lattice and no corner of its cell can be its anchor (no_anchor)\n"
+            )),
+        }
         if x.feasible_orientations == 0 {
             t.push_str(&format!("note: the {name} has no valid configuration; planning will fail there\n"));
         }

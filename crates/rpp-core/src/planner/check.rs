@@ -32,6 +32,11 @@ pub struct Reachability {
     pub non_singular: usize,
     /// Of those, also collision-free: the valid configurations.
     pub collision_free: usize,
+    /// Whether the position is a lattice point (then it is its own anchor, SPEC §8.2).
+    pub on_lattice: bool,
+    /// The anchor Phase 1 starts with (SPEC §8.2): the position itself on the lattice, else the
+    /// first candidate corner not pruned; `None` when there is none (`no_anchor`).
+    pub anchor: Option<[f64; 3]>,
 }
 
 /// What `rpp check` reports: the scene is valid, and how hard it looks.
@@ -57,7 +62,9 @@ pub fn check(problem: &Problem) -> SceneReport {
     let direction = &cx.direction;
     let keep: Vec<usize> = [problem.start_state(), problem.target_state()].into_iter().flatten().collect();
     let grid = cx.orientation_grid();
-    let (_, by_obstacles, pruned) = blocked_mask(problem, &cx.validity, &grid, &keep);
+    let (blocked, by_obstacles, pruned) = blocked_mask(problem, &cx.validity, &grid, &keep);
+    let lattice = problem.lattice();
+    let anchor = |candidates: &[usize]| candidates.iter().find(|&&s| !blocked[s]).map(|&s| lattice.point(s));
     let fixed = [fixed_orientation(direction)];
     let (start_grid, target_grid): (&[Candidate], &[Candidate]) =
         if direction.fixed.name == "start" { (&fixed, &grid) } else { (&grid, &fixed) };
@@ -67,8 +74,16 @@ pub fn check(problem: &Problem) -> SceneReport {
         lattice_states: problem.lattice().len(),
         blocked_by_obstacles: by_obstacles,
         pruned_unreachable: pruned,
-        start: reachability(&cx.validity, scene.start, start_grid),
-        target: reachability(&cx.validity, scene.target, target_grid),
+        start: Reachability {
+            on_lattice: problem.start_state().is_some(),
+            anchor: anchor(problem.start_anchor_candidates()),
+            ..reachability(&cx.validity, scene.start, start_grid)
+        },
+        target: Reachability {
+            on_lattice: problem.target_state().is_some(),
+            anchor: anchor(problem.target_anchor_candidates()),
+            ..reachability(&cx.validity, scene.target, target_grid)
+        },
     }
 }
 
@@ -91,6 +106,8 @@ fn reachability(validity: &Validity<'_>, p: [f64; 3], grid: &[Candidate]) -> Rea
         within_limits: 0,
         non_singular: 0,
         collision_free: 0,
+        on_lattice: true,
+        anchor: None,
     };
     for c in grid {
         let mut feasible = false;
