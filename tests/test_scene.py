@@ -134,3 +134,46 @@ def test_bad_configurations_raise_value_error(exp3_path: Path, q) -> None:
         s.collides(q)
     with pytest.raises(ValueError):
         s.clearance(q)
+
+
+@pytest.mark.parametrize(
+    "obstacle",
+    [
+        {"kind": "box", "center": [4.5, 0.0, 0.0], "half_extents": [0.5, 5.0, 5.0]},
+        # The same solid as a box 10 m long in x turned 90° about z (SPEC §8.3 orientation).
+        {"kind": "box", "center": [4.5, 0.0, 0.0], "half_extents": [5.0, 0.5, 5.0], "rpy_deg": [0.0, 0.0, 90.0]},
+        {"kind": "box", "center": [4.5, 0.0, 0.0], "half_extents": [5.0, 0.5, 5.0],
+         "quat_xyzw": [0.0, 0.0, 0.7071067811865476, 0.7071067811865476]},
+        {"kind": "cylinder", "center": [4.5, 0.0, 0.0], "radius": 0.5, "length": 20.0},
+        {"kind": "capsule", "a": [4.5, 0.0, -10.0], "b": [4.5, 0.0, 10.0], "radius": 0.5, "name": "pole"},
+    ],
+    ids=["box", "box-rpy", "box-quat", "cylinder", "capsule"],
+)
+def test_clearance_against_every_shape_is_the_hand_computed_gap(obstacle) -> None:
+    # As above, at q = 0 no capsule centre point has x > 0, and each solid here has its face
+    # nearest the arm on the plane x = 4 (or is the set of points within 0.5 m of the line
+    # x = 4.5, y = 0), so the least clearance is 4 - r_i (0.5) = 3.5 m, at the base origin.
+    d = exp3_dict()
+    d["obstacles"] = [obstacle]
+    s = rpp.Scene.from_dict(d)
+    assert s.clearance(np.zeros(6)) == pytest.approx(3.5, abs=1e-9)
+    assert s.collides(np.zeros(6)) is False
+    # Moved 3.6 m towards the arm, the solid reaches x = 0.4 < r_i: it touches the first capsule.
+    moved = copy.deepcopy(obstacle)
+    for key in ("center", "a", "b"):
+        if key in moved:
+            moved[key][0] -= 3.6
+    d["obstacles"] = [moved]
+    s = rpp.Scene.from_dict(d)
+    assert s.collides(np.zeros(6)) is True
+    assert s.clearance(np.zeros(6)) == pytest.approx(-0.1, abs=1e-9)
+
+
+def test_unrotated_long_box_is_not_the_rotated_one() -> None:
+    # Without its 90° turn the box spans x in [-0.5, 9.5], y in [-0.5, 0.5]: it holds the base
+    # origin, so the arm at q = 0 is inside it.
+    d = exp3_dict()
+    d["obstacles"] = [{"kind": "box", "center": [4.5, 0.0, 0.0], "half_extents": [5.0, 0.5, 5.0]}]
+    s = rpp.Scene.from_dict(d)
+    assert s.collides(np.zeros(6)) is True
+    assert s.clearance(np.zeros(6)) < 0
