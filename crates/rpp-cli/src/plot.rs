@@ -9,6 +9,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use rpp_core::collision::{Obstacle, Shape};
+use rpp_core::nalgebra::Vector3;
 use rpp_core::plan::Plan;
 use rpp_core::Problem;
 use std::error::Error;
@@ -287,7 +288,8 @@ fn pixel_radius(chart: &Chart3d, p: [f64; 3], r: f64) -> i32 {
     ((sq / 2.0).sqrt().round() as i32).max(2)
 }
 
-/// Spheres as shaded discs, boxes as wire frames, each with its index (the `obstacle` of `rpp collide`).
+/// Spheres as shaded discs, boxes (turned as they lie) and cylinders as wire frames, capsules as
+/// shaded bands with round ends, each with its index (the `obstacle` of `rpp collide`).
 fn draw_obstacles(chart: &mut Chart3d, obstacles: &[Obstacle], label: bool) -> DrawResult {
     let fill = OBSTACLE_COLOUR.mix(0.35).filled();
     let edge = ShapeStyle::from(&OBSTACLE_COLOUR).stroke_width(1);
@@ -299,10 +301,13 @@ fn draw_obstacles(chart: &mut Chart3d, obstacles: &[Obstacle], label: bool) -> D
                 chart.draw_series([Circle::new(w(p), px, fill), Circle::new(w(p), px, edge)])?;
                 p
             }
-            // TODO(integrator, issue 12): an oriented box is drawn unrotated; cylinders and capsules only by their label.
-            Shape::Box { center, half_extents: h, .. } => {
+            Shape::Box { center, half_extents: h, rotation } => {
                 let c = [center.x, center.y, center.z];
-                let corner = |s: [f64; 3]| [c[0] + s[0] * h.x, c[1] + s[1] * h.y, c[2] + s[2] * h.z];
+                // Corners in the box's own frame, turned into the world: the box is drawn as it lies.
+                let corner = |s: [f64; 3]| {
+                    let v = rotation * Vector3::new(s[0] * h.x, s[1] * h.y, s[2] * h.z);
+                    [c[0] + v.x, c[1] + v.y, c[2] + v.z]
+                };
                 let mut edges = Vec::new();
                 for a in 0..3 {
                     for s1 in [-1.0, 1.0] {
@@ -323,7 +328,44 @@ fn draw_obstacles(chart: &mut Chart3d, obstacles: &[Obstacle], label: bool) -> D
                 chart.draw_series(edges)?;
                 c
             }
-            other => other.bounding_sphere().0.coords.into(),
+            Shape::Cylinder { center, radius, length, rotation } => {
+                // The two end rings and four lines along the axis.
+                let c = [center.x, center.y, center.z];
+                let at = |angle: f64, z: f64| {
+                    let v = rotation * Vector3::new(radius * angle.cos(), radius * angle.sin(), z);
+                    [c[0] + v.x, c[1] + v.y, c[2] + v.z]
+                };
+                let n = 32;
+                let angles: Vec<f64> = (0..=n).map(|k| std::f64::consts::TAU * k as f64 / n as f64).collect();
+                let mut lines = Vec::new();
+                for z in [-length / 2.0, length / 2.0] {
+                    lines.push(PathElement::new(
+                        angles.iter().map(|&t| w(at(t, z))).collect::<Vec<_>>(),
+                        edge.stroke_width(2),
+                    ));
+                }
+                for k in 0..4 {
+                    let t = std::f64::consts::FRAC_PI_2 * k as f64;
+                    lines.push(PathElement::new(
+                        vec![w(at(t, -length / 2.0)), w(at(t, length / 2.0))],
+                        edge.stroke_width(2),
+                    ));
+                }
+                chart.draw_series(lines)?;
+                c
+            }
+            Shape::Capsule { a, b, radius } => {
+                // Its swept disc: a band as wide as the capsule along the axis, round ends.
+                let (pa, pb) = ([a.x, a.y, a.z], [b.x, b.y, b.z]);
+                let px = pixel_radius(chart, pa, *radius).max(pixel_radius(chart, pb, *radius));
+                chart.draw_series([PathElement::new(
+                    vec![w(pa), w(pb)],
+                    OBSTACLE_COLOUR.mix(0.35).stroke_width(2 * px as u32),
+                )])?;
+                chart.draw_series([Circle::new(w(pa), px, fill), Circle::new(w(pb), px, fill)])?;
+                chart.draw_series([PathElement::new(vec![w(pa), w(pb)], edge.stroke_width(2))])?;
+                [(a.x + b.x) / 2.0, (a.y + b.y) / 2.0, (a.z + b.z) / 2.0]
+            }
         };
         if label {
             chart.draw_series([Text::new(format!("{i}"), w(centre), (FONT, 11).into_font().color(&BLACK))])?;
