@@ -39,3 +39,22 @@ def test_plots(exp3_path: Path, paper_arm: rpp.Robot) -> None:
     assert len(ax.lines) >= 6
     ax = rpp.plot.plot_arm(plan, paper_arm)
     assert len(ax.lines) == 1 + len(plan.nodes)
+
+
+def test_plot_path_draws_every_shape_and_the_anchors() -> None:
+    mpl = pytest.importorskip("matplotlib")
+    mpl.use("Agg")
+    import rpp.plot
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    table = Path(__file__).resolve().parent.parent / "scenes" / "cells" / "table.toml"
+    scene = rpp.Scene.from_toml(table, search="astar")
+    plan = rpp.plan(scene)
+    ax = rpp.plot.plot_path(plan, scene)
+    surfaces = [c for c in ax.collections if isinstance(c, Poly3DCollection)]
+    # Two cans (one surface each) and a bottle (a band and two end spheres); the table is a wire box.
+    assert len(surfaces) == 2 + 3
+    labels = ax.get_legend_handles_labels()[1]
+    assert "start anchor" in labels and "target anchor" in labels
+    # The table's 12 edges are drawn as lines besides the path.
+    assert len(ax.lines) == 1 + 12

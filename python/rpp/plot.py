@@ -50,14 +50,53 @@ def _sphere(ax: Any, center: list[float], radius: float, **kw: Any) -> None:
     )
 
 
-def _box(ax: Any, center: list[float], half: list[float], **kw: Any) -> None:
-    c, h = np.asarray(center), np.asarray(half)
-    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h + c
+def _rotation(quat_xyzw: list[float] | None) -> np.ndarray:
+    """The matrix of the plan's unit quaternion (ROS order), for drawing; identity when absent."""
+    if quat_xyzw is None:
+        return np.eye(3)
+    x, y, z, w = quat_xyzw
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _box(ax: Any, center: list[float], half: list[float], quat_xyzw: list[float] | None = None, **kw: Any) -> None:
+    c, h, r = np.asarray(center), np.asarray(half), _rotation(quat_xyzw)
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    corners = (signs * h) @ r.T + c
     for i in range(8):
         for j in range(i + 1, 8):
-            # Edges join corners that differ in exactly one coordinate.
-            if np.count_nonzero(corners[i] != corners[j]) == 1:
+            # Edges join corners whose signs differ in exactly one coordinate.
+            if np.count_nonzero(signs[i] != signs[j]) == 1:
                 ax.plot(*zip(corners[i], corners[j]), **kw)
+
+
+def _cylinder(ax: Any, center: list[float], radius: float, length: float, quat_xyzw: list[float] | None, **kw: Any) -> None:
+    u, z = np.mgrid[0 : 2 * np.pi : 24j, -0.5 : 0.5 : 2j]
+    local = np.stack([radius * np.cos(u), radius * np.sin(u), length * z], axis=-1)
+    pts = local @ _rotation(quat_xyzw).T + np.asarray(center)
+    ax.plot_surface(pts[..., 0], pts[..., 1], pts[..., 2], **kw)
+
+
+def _capsule(ax: Any, a: list[float], b: list[float], radius: float, **kw: Any) -> None:
+    pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    axis = pb - pa
+    n = float(np.linalg.norm(axis))
+    zdir = axis / n if n > 0 else np.array([0.0, 0.0, 1.0])
+    # Any two unit vectors orthogonal to the axis span the round cross-section.
+    helper = np.array([1.0, 0.0, 0.0]) if abs(zdir[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    xdir = np.cross(zdir, helper)
+    xdir /= np.linalg.norm(xdir)
+    ydir = np.cross(zdir, xdir)
+    u, t = np.mgrid[0 : 2 * np.pi : 24j, 0 : 1 : 2j]
+    pts = pa + t[..., None] * axis + radius * (np.cos(u)[..., None] * xdir + np.sin(u)[..., None] * ydir)
+    ax.plot_surface(pts[..., 0], pts[..., 1], pts[..., 2], **kw)
+    _sphere(ax, list(pa), radius, **kw)
+    _sphere(ax, list(pb), radius, **kw)
 
 
 def plot_path(plan: Plan, scene: Scene | None = None, ax: Any = None) -> Any:
@@ -75,7 +114,16 @@ def plot_path(plan: Plan, scene: Scene | None = None, ax: Any = None) -> Any:
         if o["kind"] == "sphere":
             _sphere(ax, o["center"], o["radius"], color="0.5", alpha=0.4, linewidth=0)
         elif o["kind"] == "box":
-            _box(ax, o["center"], o["half_extents"], color="0.4")
+            _box(ax, o["center"], o["half_extents"], o.get("quat_xyzw"), color="0.4")
+        elif o["kind"] == "cylinder":
+            _cylinder(ax, o["center"], o["radius"], o["length"], o.get("quat_xyzw"), color="0.5", alpha=0.4, linewidth=0)
+        elif o["kind"] == "capsule":
+            _capsule(ax, o["a"], o["b"], o["radius"], color="0.5", alpha=0.4, linewidth=0)
+    for which, colour in (("start", "tab:green"), ("target", "tab:red")):
+        anchor = doc[which].get("anchor")
+        if anchor is not None:
+            # SPEC §8.2: the lattice point an off-lattice end is joined to.
+            ax.scatter(*anchor, facecolors="none", edgecolors=colour, marker="s", s=40, label=f"{which} anchor")
     if scene is not None:
         ax.set_title(f"{scene.name}: {doc['metrics']['path_length_m']:.2f} m")
     ax.set_xlabel("x (m)")

@@ -374,12 +374,21 @@ fn draw_obstacles(chart: &mut Chart3d, obstacles: &[Obstacle], label: bool) -> D
     Ok(())
 }
 
-/// Start and target markers with their names.
-fn draw_ends(chart: &mut Chart3d, start: [f64; 3], target: [f64; 3]) -> DrawResult {
-    for (p, name, colour) in [(start, "start", START_COLOUR), (target, "target", TARGET_COLOUR)] {
+/// Start and target markers with their names, and the anchor of an end off the lattice (SPEC
+/// §8.2) as a hollow square in the end's colour.
+fn draw_ends(chart: &mut Chart3d, start: [f64; 3], target: [f64; 3], plan: &Plan) -> DrawResult {
+    let anchors = [plan.header.start.anchor, plan.header.target.anchor];
+    for ((p, name, colour), anchor) in
+        [(start, "start", START_COLOUR), (target, "target", TARGET_COLOUR)].into_iter().zip(anchors)
+    {
         chart.draw_series([EmptyElement::at(w(p))
             + Circle::new((0, 0), 7, colour.filled())
             + Text::new(name, (9, -16), (FONT, 16))])?;
+        if let Some(a) = anchor {
+            chart.draw_series([EmptyElement::at(w(a))
+                + Rectangle::new([(-6, -6), (6, 6)], ShapeStyle::from(&colour).stroke_width(2))
+                + Text::new("anchor", (9, 4), (FONT, 12))])?;
+        }
     }
     Ok(())
 }
@@ -419,14 +428,14 @@ fn path3d(root: &Area, d: &PlotData) -> DrawResult {
         .legend(line_legend(path_style));
     chart
         .draw_series(nodes.iter().map(|p| Circle::new(w(*p), 4, BLACK.filled())))?
-        .label("nodes (lattice points)")
+        .label("nodes (lattice points; off-lattice ends)")
         .legend(dot_legend(BLACK));
     chart
         .draw_series([Circle::new((0.0, 0.0, 0.0), 0, BLACK)])?
         .label("obstacles (index)")
         .legend(dot_legend(OBSTACLE_COLOUR));
     if let (Some(s), Some(t)) = (nodes.first(), nodes.last()) {
-        draw_ends(&mut chart, *s, *t)?;
+        draw_ends(&mut chart, *s, *t, d.plan)?;
     }
     legend(&mut chart, SeriesLabelPosition::UpperLeft, 14)?;
     Ok(())
@@ -553,7 +562,7 @@ fn arm(root: &Area, d: &PlotData) -> DrawResult {
         + Rectangle::new([(-6, -6), (6, 6)], BLACK.filled())
         + Text::new("base", (8, 4), (FONT, 14))])?;
     if let (Some(s), Some(t)) = (d.plan.nodes.first(), d.plan.nodes.last()) {
-        draw_ends(&mut chart, s.position, t.position)?;
+        draw_ends(&mut chart, s.position, t.position, d.plan)?;
     }
     legend(&mut chart, SeriesLabelPosition::UpperLeft, 14)?;
     Ok(())
