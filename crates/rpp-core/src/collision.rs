@@ -287,6 +287,16 @@ impl Shape {
         }
     }
 
+    /// The plan JSON's `kind` of the shape: `"sphere"`, `"box"`, `"cylinder"` or `"capsule"`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Shape::Sphere { .. } => "sphere",
+            Shape::Box { .. } => "box",
+            Shape::Cylinder { .. } => "cylinder",
+            Shape::Capsule { .. } => "capsule",
+        }
+    }
+
     /// What it is, for messages: `"box at [1, 2, 0], half extents [0.5, 0.5, 0.5]"`.
     pub fn describe(&self) -> String {
         let v = |p: &[f64]| format!("[{}, {}, {}]", p[0], p[1], p[2]);

@@ -22,6 +22,12 @@ struct LinkDoc {
     label: &'static str,
     clearance_m: Option<f64>,
     obstacle: Option<usize>,
+    /// The nearest obstacle's kind (`sphere`, `box`, `cylinder`, `capsule`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    obstacle_kind: Option<&'static str>,
+    /// Its name, when the scene gives one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    obstacle_name: Option<String>,
 }
 
 /// Runs `rpp collide`. A collision is an answer, not a failure: exit 0 either way.
@@ -30,6 +36,7 @@ pub fn run(a: CollideArgs) -> CliResult<ExitCode> {
     let q = q_rad(&a.joints_deg);
     warn_limits(problem.robot(), &q);
     let checker = problem.checker();
+    let obstacles = problem.world().obstacles();
     let contact = checker.first_contact(&q);
     let links = checker.clearance(&q);
     // With no obstacles every clearance is infinite: JSON gets null, text "none".
@@ -46,6 +53,8 @@ pub fn run(a: CollideArgs) -> CliResult<ExitCode> {
                     label: l.label,
                     clearance_m: finite(l.clearance_m),
                     obstacle: l.obstacle,
+                    obstacle_kind: l.obstacle.map(|o| obstacles[o].shape.kind()),
+                    obstacle_name: l.obstacle.and_then(|o| obstacles[o].name.clone()),
                 })
                 .collect(),
         };
@@ -68,7 +77,12 @@ pub fn run(a: CollideArgs) -> CliResult<ExitCode> {
             l.link,
             l.label,
             if l.clearance_m.is_finite() { num(l.clearance_m, 4) } else { "-".into() },
-            l.obstacle.map(|o| o.to_string()).unwrap_or_else(|| "-".into())
+            l.obstacle
+                .map(|o| match &obstacles[o].name {
+                    Some(n) => format!("{o} ({} `{n}`)", obstacles[o].shape.kind()),
+                    None => format!("{o} ({})", obstacles[o].shape.kind()),
+                })
+                .unwrap_or_else(|| "-".into())
         ));
     }
     out(&text)?;
