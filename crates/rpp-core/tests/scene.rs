@@ -88,8 +88,10 @@ fn target_outside_box_or_inside_obstacle() {
     let (key, msg, _) = err(&BASE.replace("[0.0, 3.0, -2.0]", "[0.0, 2.0, 2.0]"));
     assert_eq!(key.as_deref(), Some("target.position"));
     assert!(msg.contains("obstacle"), "{msg}");
-    let (key, _, _) = err(&BASE.replace("[0.0, -2.0, 4.0]", "[0.5, -2.0, 4.0]"));
-    assert_eq!(key.as_deref(), Some("start.position"));
+    // SPEC §8.2: a start off the lattice is valid now (it is joined to an anchor).
+    let off = BASE.replace("[0.0, -2.0, 4.0]", "[0.5, -2.0, 4.0]");
+    let p = rpp_core::Problem::new(rpp_core::Scene::from_toml_str(&off, "off.toml").unwrap()).unwrap();
+    assert_eq!(p.start_state(), None);
 }
 
 #[test]
