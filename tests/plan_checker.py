@@ -52,7 +52,14 @@ PAPER_SEGMENTS = [
     (("O", 5), ("O", 6), 5),
 ]
 SEGMENT_LABELS = {f"{a[0]}{a[1]}->{b[0]}{b[1]}" for a, b, _ in FULL_SEGMENTS}
-REASON_RE = re.compile(r"^(no_ik|singular|jump|limits:j[1-6]|collision:(?P<seg>[^\s]+))$")
+REASON_RE = re.compile(r"^(no_ik|singular|jump|clearance|limits:j[1-6]|collision:(?P<seg>[^\s]+)|self:(?P<pair>[^\s]+))$")
+
+
+def _is_label_pair(pair: str) -> bool:
+    """SPEC §8.5 `self:A-B`: two segment labels joined by `-` (labels contain `->` themselves)."""
+    return any(
+        pair[:i] in SEGMENT_LABELS and pair[i + 1 :] in SEGMENT_LABELS for i, c in enumerate(pair) if c == "-"
+    )
 
 
 # --------------------------------------------------------------------------------------------- math
@@ -342,8 +349,16 @@ def _check_failed(doc: dict, rep: _Report):
             continue
         for key, val in reasons.items():
             m = REASON_RE.match(key)
-            if not m or (m.group("seg") is not None and m.group("seg") not in SEGMENT_LABELS):
-                rep.add("failed", f"blocked[{i}] reason key {key!r} is not no_ik/limits:jN/singular/collision:<seg>/jump")
+            if (
+                not m
+                or (m.group("seg") is not None and m.group("seg") not in SEGMENT_LABELS)
+                or (m.group("pair") is not None and not _is_label_pair(m.group("pair")))
+            ):
+                rep.add(
+                    "failed",
+                    f"blocked[{i}] reason key {key!r} is not no_ik/limits:jN/singular/collision:<seg>/jump/"
+                    "clearance/self:<seg>-<seg>",
+                )
             if not (isinstance(val, int) and not isinstance(val, bool) and val > 0):
                 rep.add("failed", f"blocked[{i}] reason {key!r} count {val!r} is not a positive integer")
     for key in ("nodes", "trajectory"):
@@ -371,6 +386,7 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     step = float(planner["lattice_step_m"])
     mode = doc.get("mode", "rpp")
     interp = planner.get("interpolation", "cartesian")
+    smoothed = planner.get("smoothing", "none") != "none"
 
     nodes = doc["nodes"]
     traj = doc["trajectory"]
@@ -414,7 +430,9 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
         if t in connectors:
             continue
         d = (npos[t + 1] - npos[t]) / step
-        if np.max(np.abs(d - np.round(d))) > 1e-6 or np.max(np.abs(np.round(d))) > 1 or np.all(np.round(d) == 0):
+        # SPEC §8.6: a shortcut joins lattice points that need not be neighbours.
+        far = smoothed and np.max(np.abs(np.round(d))) > 1
+        if np.max(np.abs(d - np.round(d))) > 1e-6 or (np.max(np.abs(np.round(d))) > 1 and not far) or np.all(np.round(d) == 0):
             rep.add("nodes", f"nodes {t}->{t + 1} {npos[t].tolist()} -> {npos[t + 1].tolist()} are not lattice neighbours (step {step})")
     on_lattice = [t for t in range(len(nodes)) if not (
         (t == 0 and doc["start"].get("anchor") is not None)
@@ -504,8 +522,15 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
                     f"{ob} (<= {lim:.6g}), joints {tq[i].tolist()}",
                 )
 
+    self_pairs = None
+    if planner.get("self_collision") is True:
+        exempt = {tuple(p) for p in robot.get("self_collision_exempt") or []}
+        labels = [s[3] for s in segment_points(frames[:1], dh, model, k)]
+        self_pairs = [(x, y) for i, x in enumerate(labels) for y in labels[i + 1 :] if (x, y) not in exempt]
+        _check_self(frames, dh, model, k, radii, self_pairs, seg, None, rep)
     if dense > 0:
-        _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep)
+        cartesian = planner.get("interpolation", "cartesian") == "cartesian"
+        _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, cartesian, self_pairs)
 
     ee_p = frames[:, 6, :3, 3]
     ee_r = frames[:, 6, :3, :3]
@@ -572,20 +597,110 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
         rep.add("metrics", f"alternations {metrics.get('alternations')!r} is not a non-negative integer")
     ph1 = metrics.get("phase1") or {}
     opt = ph1.get("optimal_length_m")
-    if isinstance(opt, (int, float)) and metrics["path_length_m"] < opt - 1e-9:
+    if isinstance(opt, (int, float)) and metrics["path_length_m"] < opt - 1e-9 and not smoothed:
         rep.add("metrics", f"path_length_m {metrics['path_length_m']} is shorter than the optimum {opt}")
     ms_ = ph1.get("min_steps")
-    if isinstance(ms_, int) and len(nodes) - 1 < ms_:
+    if isinstance(ms_, int) and len(nodes) - 1 < ms_ and not smoothed:
         rep.add("metrics", f"{len(nodes) - 1} moves is fewer than min_steps {ms_}")
 
+    sm = metrics.get("smoothing")
+    if smoothed:
+        if not isinstance(sm, dict):
+            rep.add("smoothing", "planner.smoothing is set but metrics.smoothing is missing")
+        else:
+            if sm["nodes_before"] < len(nodes):
+                rep.add("smoothing", f"{len(nodes)} nodes after smoothing, {sm['nodes_before']} before: a shortcut only removes nodes")
+            if metrics["path_length_m"] > sm["path_length_m_before"] + 1e-9:
+                rep.add("smoothing", f"path_length_m {metrics['path_length_m']} > {sm['path_length_m_before']} before smoothing")
+            if metrics["weighted_joint_motion_deg"] > sm["weighted_joint_motion_deg_before"] + METRIC_TOL:
+                rep.add("smoothing", f"weighted_joint_motion_deg {metrics['weighted_joint_motion_deg']} > {sm['weighted_joint_motion_deg_before']} before")
+    _check_timing(doc, tq, rep)
 
-def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep):
-    """Collision and singularity at `dense` joint-linear points inside each sample interval."""
+
+#: TOTG's blend deviation δ in joint space (radians, `TIMING_MAX_DEVIATION` of the core, SPEC
+#: §8.6): the timed path passes within δ of each sample, so a finite difference of two samples can
+#: exceed the true mean velocity by at most 2δ/Δt.
+TIMING_DEVIATION_RAD = 1e-4
+#: Relative slack of the limits (the module's ratios are ≤ 1 up to rounding).
+TIMING_REL_TOL = 1e-6
+
+
+def _check_timing(doc: dict, tq: np.ndarray, rep: _Report):
+    """SPEC §8.6: `t_s` per sample from 0, non-decreasing, to `duration_s`; every joint's finite-
+    difference velocity within its limit; at rest at both ends (the first and last interval no
+    longer than accelerating from rest at the joint's limit allows); the ratio metrics ≤ 1."""
+    robot, metrics, traj = doc["robot"], doc["metrics"], doc["trajectory"]
+    if "max_velocity_deg_s" not in robot or "max_acceleration_deg_s2" not in robot:
+        rep.add("timing", "robot.max_velocity_deg_s / max_acceleration_deg_s2 missing")
+        return
+    vmax = np.radians(_vec(robot["max_velocity_deg_s"], 6))
+    amax = np.radians(_vec(robot["max_acceleration_deg_s2"], 6))
+    if any("t_s" not in s for s in traj):
+        rep.add("timing", "a trajectory sample has no t_s")
+        return
+    t = np.array([float(s["t_s"]) for s in traj])
+    if not np.all(np.isfinite(t)):
+        rep.add("timing", "t_s is not finite")
+        return
+    if t[0] != 0.0:
+        rep.add("timing", f"t_s starts at {t[0]}, not 0")
+    for i in np.nonzero(np.diff(t) < 0)[0]:
+        rep.add("timing", f"t_s decreases from sample {i} ({t[i]}) to {i + 1} ({t[i + 1]})")
+    dur = metrics.get("duration_s")
+    if not isinstance(dur, (int, float)) or abs(t[-1] - dur) > 1e-9:
+        rep.add("timing", f"duration_s {dur} is not the last sample's t_s {t[-1]}")
+    for key in ("max_velocity_ratio", "max_acceleration_ratio"):
+        r = metrics.get(key)
+        if not isinstance(r, (int, float)) or not (0.0 <= r <= 1.0 + TIMING_REL_TOL):
+            rep.add("timing", f"{key} = {r!r} is not in [0, 1]")
+    q = np.radians(tq)
+    dq = np.abs(np.diff(q, axis=0))
+    dt = np.diff(t)
+    slack = 2.0 * TIMING_DEVIATION_RAD
+    over = dq > vmax[None, :] * dt[:, None] * (1.0 + TIMING_REL_TOL) + slack
+    for i, j in zip(*np.nonzero(over)):
+        rep.add("velocity", f"samples {i}->{i + 1}: joint {j + 1} moves {dq[i, j]:.6g} rad in {dt[i]:.6g} s, "
+                f"over {vmax[j]:.6g} rad/s")
+    # From rest, |Δq_j| ≤ amax_j Δt²/2 over the first interval (and symmetrically the last).
+    for i in sorted({0, len(dt) - 1}):
+        lim = 0.5 * amax * dt[i] ** 2 * (1.0 + TIMING_REL_TOL) + slack
+        for j in np.nonzero(dq[i] > lim)[0] if len(dt) else []:
+            rep.add("rest", f"interval {i}: joint {j + 1} moves {dq[i, j]:.6g} rad in {dt[i]:.6g} s, more than from rest "
+                    f"at {amax[j]:.6g} rad/s^2")
+
+
+def _segment_pair_distance(a1, b1, a2, b2, n: int = 41) -> np.ndarray:
+    """Distance between segments a1-b1 and a2-b2 (arrays over configurations), from `n` points on
+    each: an upper bound of the true distance, within (|b1-a1| + |b2-a2|) / (2 (n-1))."""
+    t = np.linspace(0.0, 1.0, n)
+    p = a1[:, None, :] + (b1 - a1)[:, None, :] * t[None, :, None]
+    r = a2[:, None, :] + (b2 - a2)[:, None, :] * t[None, :, None]
+    d = np.linalg.norm(p[:, :, None, :] - r[:, None, :, :], axis=3)
+    return d.min(axis=(1, 2))
+
+
+def _check_self(frames, dh, model, k, radii, pairs, seg, owner, rep):
+    """SPEC §8.5: the plan's non-exempt capsule pairs do not touch (at samples, or at dense points
+    when `owner` maps each configuration to its interval)."""
+    segs = {s[3]: s for s in segment_points(frames, dh, model, k)}
+    for x, y in pairs:
+        (a1, b1, l1, _), (a2, b2, l2, _) = segs[x], segs[y]
+        d = _segment_pair_distance(a1, b1, a2, b2)
+        lim = radii[l1 - 1] + radii[l2 - 1]
+        for i in np.unique(np.nonzero(d <= lim)[0] if owner is None else owner[d <= lim]):
+            where = f"sample {i}" if owner is None else f"between samples {i} and {i + 1}"
+            rep.add("self_collision", f"{where}: {x} and {y} touch (distance {d.min():.6g} <= {lim:.6g})")
+
+
+def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, cartesian=True, self_pairs=None):
+    """Collision, self-contact and singularity at `dense` joint-linear points inside each sample
+    interval; a sign change of det J between samples only for Cartesian motion (SPEC §8.5: it
+    crosses a singular configuration; a joint-space move may pass one)."""
     same = np.nonzero(seg[1:] == seg[:-1])[0]
     if len(same) == 0:
         return
     det_s = jacobian_det(fk_frames(dh, tq))
-    for i in same[np.sign(det_s[same]) != np.sign(det_s[same + 1])]:
+    for i in same[np.sign(det_s[same]) != np.sign(det_s[same + 1])] if cartesian else []:
         rep.add(
             "between_samples",
             f"det J changes sign between samples {i} and {i + 1} (segment {seg[i]}): {det_s[i]:.6g} -> "
@@ -596,8 +711,10 @@ def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep):
     owner = np.repeat(same, dense)
     frames = fk_frames(dh, q)
     det = np.abs(jacobian_det(frames))
-    for i in np.unique(owner[det <= eps]):
+    for i in np.unique(owner[det <= eps]) if cartesian else []:
         rep.add("between_samples", f"singular between samples {i} and {i + 1} (segment {seg[i]})")
+    if self_pairs:
+        _check_self(frames, dh, model, k, radii, self_pairs, seg, owner, rep)
     for j, ob in enumerate(obstacles):
         for a, b, link, label in segment_points(frames, dh, model, k):
             r = radii[link - 1]

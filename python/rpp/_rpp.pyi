@@ -54,6 +54,8 @@ class _SceneReport(TypedDict):
     pruned_unreachable: int
     start: _Reachability
     target: _Reachability
+    self_collision: bool
+    self_collision_exempt: list[tuple[str, str]]
 
 class _Progress(TypedDict):
     run: int
@@ -176,6 +178,9 @@ class Plan:
     @property
     def segments(self) -> npt.NDArray[np.int64]: ...
     @property
+    def times(self) -> _FloatArray:
+        """Time of each trajectory sample, ``(m,)`` seconds (SPEC §8.6)."""
+    @property
     def metrics(self) -> dict[str, Any]: ...
     @property
     def learning_curve(self) -> _LearningCurve: ...
@@ -192,3 +197,6 @@ def plan(
 
 def check(scene: Scene) -> _SceneReport:
     """What the planner makes of a scene without planning (as ``rpp check``)."""
+
+def plan_many(scenes: Sequence[Scene], threads: int | None = None) -> list[Plan | PlanningError]:
+    """Plans many scenes with the GIL released; each entry is the scene's Plan or its PlanningError."""

@@ -50,6 +50,39 @@ pub enum Selection {
     First,
 }
 
+/// Which Phase 2 places the nodes of a Phase-1 path (SPEC §8.1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Phase2Kind {
+    /// The least-cost placement of the whole path over the layered graph of SPEC §8.1 (eq. 11 plus
+    /// `posture_weight_deg · M` per node), found exactly with lazy motion checks. SPEC §8.1 makes
+    /// it the default; it is not yet, because proving a node infeasible can take minutes (exp3 with
+    /// certified motion: 143 s to fail, where greedy fails in 3 s) — see docs/METHOD.md.
+    Global,
+    /// The paper's Algorithm 1 (SPEC §5.3): node by node, lowest M first, never revisited. The
+    /// default for now (see `Global`).
+    #[default]
+    Greedy,
+}
+
+impl Phase2Kind {
+    /// The name used in scene files and the plan JSON.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Phase2Kind::Global => "global",
+            Phase2Kind::Greedy => "greedy",
+        }
+    }
+}
+
+/// Default of [`PlannerConfig::posture_weight_deg`]: one posture increment (of `M`, SPEC §5.3) costs
+/// as much as 5° of eq. 11 weighted joint motion. Big enough that between placements whose joint
+/// motion differs by less than a few degrees the one with fewer posture changes wins (the paper's
+/// preference for small posture changes, which greedy enforces absolutely by trying M = 0 first);
+/// small enough that the search never buys a posture it would otherwise keep with tens of degrees of
+/// extra joint motion, which is what eq. 11 is meant to minimise.
+pub const DEFAULT_POSTURE_WEIGHT_DEG: f64 = 5.0;
+
 /// The `[planner]` table, defaults as SPEC §6.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlannerConfig {
@@ -89,6 +122,25 @@ pub struct PlannerConfig {
     pub early_stop: bool,
     /// Limit on Phase-1 reruns.
     pub max_alternations: usize,
+    /// Post-processing of the placed path (SPEC §8.6).
+    pub smoothing: Smoothing,
+    /// Radius of the corner blends of the tool path, metres (SPEC §8.6); 0: sharp corners.
+    pub blend_radius_m: f64,
+
+    /// How a motion between samples is judged (SPEC §8.5; default certified).
+    pub motion_check: MotionCheck,
+    /// Halvings of one interval before the clearance certificate rejects it (SPEC §8.5; default 8).
+    pub certify_depth: u32,
+    /// Whether non-adjacent capsules of the arm must not touch (SPEC §8.5). `None`: the robot's
+    /// default, [`PlannerConfig::self_collision_for`].
+    pub self_collision: Option<bool>,
+
+    /// Phase 2: `global` (SPEC §8.1, default) or `greedy` (§5.3, the paper's Algorithm 1).
+    pub phase2: Phase2Kind,
+    /// Global Phase 2 only: cost of one posture increment (one step of 180°/n about one axis, the
+    /// unit of `M`, SPEC §5.3) in degrees of eq. 11 weighted joint motion; `>= 0`. See
+    /// [`DEFAULT_POSTURE_WEIGHT_DEG`] for the default's reason.
+    pub posture_weight_deg: f64,
 }
 
 impl Default for PlannerConfig {
@@ -112,6 +164,15 @@ impl Default for PlannerConfig {
             episode_step_limit: 1000,
             early_stop: false,
             max_alternations: 20,
+            smoothing: Smoothing::None,
+            blend_radius_m: 0.0,
+
+            motion_check: MotionCheck::Certified,
+            certify_depth: 8,
+            self_collision: None,
+
+            phase2: Phase2Kind::Greedy,
+            posture_weight_deg: DEFAULT_POSTURE_WEIGHT_DEG,
         }
     }
 }
@@ -131,6 +192,12 @@ impl PlannerConfig {
         } else {
             self.planning_steps
         }
+    }
+    /// Self-collision in force for a robot given by `preset` (SPEC §8.5): the explicit setting, else
+    /// true for every robot except the `paper-6dof` preset (whose 0.5 m capsules model the paper,
+    /// which has no such test).
+    pub fn self_collision_for(&self, preset: Option<&str>) -> bool {
+        self.self_collision.unwrap_or(preset != Some("paper-6dof"))
     }
     /// n of `posture_step_deg = 180°/n`.
     pub fn posture_divisions(&self) -> usize {
@@ -169,4 +236,37 @@ pub enum CollisionModel {
     Full,
     /// The paper's five blocks: `O1→O2, O2→M2, O3→M3, O4→O5, O5→O6`.
     Paper,
+}
+
+/// Post-processing of the placed path after Phase 2 (SPEC §8.6).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Smoothing {
+    /// The lattice path of the paper, node by node.
+    #[default]
+    None,
+    /// Greedy shortcuts: from each kept node, a direct motion to the farthest later node it reaches
+    /// on the same branch (SPEC §8.6); the kept nodes keep their configurations.
+    Shortcut,
+}
+
+impl Smoothing {
+    /// The name used in files and the plan JSON.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Smoothing::None => "none",
+            Smoothing::Shortcut => "shortcut",
+        }
+    }
+}
+
+/// How the motion between two consecutive samples is judged (SPEC §8.5).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MotionCheck {
+    /// Clearance certificate: the joint-linear motion between samples is proven free.
+    #[default]
+    Certified,
+    /// Every sample free (SPEC §5.4's letter).
+    Sampled,
 }

@@ -59,7 +59,7 @@ pub struct Lattice {
 const BOX_SLACK: f64 = 1e-9;
 
 /// Tolerance, in units of `step`, within which a point counts as a lattice point.
-const POINT_TOLERANCE: f64 = 1e-6;
+pub(crate) const POINT_TOLERANCE: f64 = 1e-6;
 
 /// More points than this on one axis is certainly a mistake (and would overflow the index maths).
 const MAX_POINTS_PER_AXIS: f64 = 1e9;

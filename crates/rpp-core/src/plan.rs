@@ -1,7 +1,9 @@
 //! The plan (SPEC §7): what the planner returns, its metrics, and its JSON document `rpp-plan/1`.
 
 use crate::collision::{Obstacle, Shape};
-use crate::config::{CollisionModel, Interpolation, Mode, Reward, SearchKind, Selection};
+use crate::config::{
+    CollisionModel, Interpolation, Mode, MotionCheck, Phase2Kind, Reward, SearchKind, Selection, Smoothing,
+};
 pub use crate::pose::clean;
 use crate::pose::{pose_from_xyz_rpy, rpy_to_rotation, wrap_deg};
 use crate::robot::{DhRowDeg, Robot};
@@ -33,6 +35,15 @@ pub struct RobotInfo {
     pub safety_factor: f64,
     /// Singular when `|det J| <= singularity_eps`.
     pub singularity_eps: f64,
+    /// Per-joint speed limits the trajectory was timed with, deg/s (SPEC §8.6).
+    pub max_velocity_deg_s: [f64; 6],
+    /// Per-joint acceleration limits the trajectory was timed with, deg/s² (SPEC §8.6).
+    pub max_acceleration_deg_s2: [f64; 6],
+
+    /// With self-collision on (SPEC §8.5): the capsule pairs never tested against each other
+    /// (adjacent, or at a distance fixed by the arm's design), as segment labels. Absent when off.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub self_collision_exempt: Option<Vec<[String; 2]>>,
 }
 
 impl RobotInfo {
@@ -47,6 +58,10 @@ impl RobotInfo {
             collision_model,
             safety_factor,
             singularity_eps,
+            max_velocity_deg_s: robot.max_velocity().map(|v| clean(v.to_degrees())),
+            max_acceleration_deg_s2: robot.max_acceleration().map(|a| clean(a.to_degrees())),
+
+            self_collision_exempt: None,
         }
     }
 }
@@ -66,6 +81,12 @@ pub struct PlannerInfo {
     pub motion_step_m: f64,
     /// Largest joint change between samples, degrees.
     pub max_joint_step_deg: f64,
+    /// Post-processing after Phase 2 (SPEC §8.6); omitted when `none`.
+    #[serde(skip_serializing_if = "is_no_smoothing")]
+    pub smoothing: Smoothing,
+    /// Corner blend radius, metres (SPEC §8.6); omitted when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub blend_radius_m: f64,
     /// RNG seed.
     pub seed: u64,
     /// Dyna-Q episodes.
@@ -82,6 +103,20 @@ pub struct PlannerInfo {
     pub lattice_step_m: f64,
     /// Limit on Phase-1 reruns.
     pub max_alternations: usize,
+    /// How motions between samples were judged (SPEC §8.5: `certified` or `sampled`).
+    pub motion_check: MotionCheck,
+    /// Halvings of one interval before the clearance certificate gives up (SPEC §8.5).
+    pub certify_depth: u32,
+    /// Whether the arm's non-adjacent capsules were kept apart (SPEC §8.5).
+    pub self_collision: bool,
+
+    /// Phase 2 used (SPEC §8.1); written only for `global`, so a greedy plan (the paper's Algorithm
+    /// 1) is the §7 document unchanged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phase2: Option<Phase2Kind>,
+    /// Global Phase 2: cost of one posture increment in degrees of eq. 11 motion; absent with greedy.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub posture_weight_deg: Option<f64>,
 }
 
 /// An obstacle as the plan JSON writes it (SPEC §7, §8.8): one primitive, world frame, metres. `name`
@@ -233,6 +268,11 @@ pub struct Sample {
     pub segment: usize,
     /// Joint configuration, degrees.
     pub joints_deg: [f64; 6],
+    /// Time of the sample from the start, seconds, on the time-optimal parameterisation within the
+    /// robot's speed limits (SPEC §8.6): 0 at the first sample, non-decreasing, the duration at
+    /// the last. `None` (omitted) only if the timing failed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub t_s: Option<f64>,
 }
 
 /// How far the reached pose is from the target.
@@ -265,6 +305,23 @@ pub struct Phase1Metrics {
     pub time_s: f64,
 }
 
+/// Global Phase 2's figures (SPEC §8.1, §8.8).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Phase2Metrics {
+    /// Vertices, (orientation, Θ) pairs, of the graph of the last Phase-1 path (all layers).
+    pub vertices: usize,
+    /// Edge checks the lazy searches asked for, summed over alternations (an edge answered from
+    /// the motion cache counts too).
+    pub edges_checked: usize,
+    /// Distinct motions (§5.4) computed over the whole plan: the expensive part of the checks.
+    pub motions: usize,
+    /// Searches that exceeded their check budget, so that Phase 1's path was placed by greedy Phase 2.
+    pub greedy_fallbacks: usize,
+    /// Cost of the placement found: Σ eq. 11 plus `posture_weight_deg · M` per node, degrees;
+    /// `null` when the plan failed.
+    pub cost: Option<f64>,
+}
+
 /// Plan metrics (SPEC §7).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Metrics {
@@ -290,8 +347,36 @@ pub struct Metrics {
     pub phase1: Phase1Metrics,
     /// Time in Phase 2 (and pruning), seconds.
     pub phase2_time_s: f64,
+    /// Global Phase 2's work and cost (SPEC §8.1); absent with greedy, whose work is one motion per
+    /// candidate tried and whose cost is `weighted_joint_motion_deg`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phase2: Option<Phase2Metrics>,
     /// Wall time of the whole plan, seconds.
     pub total_time_s: f64,
+    /// Duration of the timed trajectory, seconds, from rest to rest (SPEC §8.6); `None` (omitted)
+    /// on a failure.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub duration_s: Option<f64>,
+    /// Largest `|q̇_j| / max_velocity_j` over the timed trajectory (≤ 1 up to rounding).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_velocity_ratio: Option<f64>,
+    /// Largest `|q̈_j| / max_acceleration_j` over the timed trajectory (≤ 1 up to rounding).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_acceleration_ratio: Option<f64>,
+    /// The path before smoothing, when `planner.smoothing` is not `none` (SPEC §8.6).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub smoothing: Option<SmoothingMetrics>,
+}
+
+/// What smoothing changed: the placed path's figures before it (the plan's own metrics are after).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SmoothingMetrics {
+    /// Nodes before smoothing.
+    pub nodes_before: usize,
+    /// `path_length_m` before smoothing, metres.
+    pub path_length_m_before: f64,
+    /// `weighted_joint_motion_deg` before smoothing, degrees.
+    pub weighted_joint_motion_deg_before: f64,
 }
 
 /// A successful plan.
@@ -565,4 +650,109 @@ pub fn pose_error(robot: &Robot, q: &[f64; 6], target_xyz: [f64; 3], target_rpy:
 /// Degrees of an accumulated RPY triple, each wrapped to (-180, 180].
 pub fn rpy_deg_wrapped(rpy: [f64; 3]) -> [f64; 3] {
     [clean(wrap_deg(rpy[0].to_degrees())), clean(wrap_deg(rpy[1].to_degrees())), clean(wrap_deg(rpy[2].to_degrees()))]
+}
+
+/// One row of a batch summary (SPEC §8.7: `summary.csv`, `summary.json`): a scene's status, error
+/// kind and headline metrics. `status` is `ok`, `failed` (planned, no plan) or `invalid` (the scene
+/// did not load; `message` says why and `scene` is empty).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    /// The scene file as given.
+    pub file: String,
+    /// The scene's name (empty when it did not load).
+    pub scene: String,
+    /// `ok`, `failed` or `invalid`.
+    pub status: &'static str,
+    /// The failure kind of SPEC §7, or `invalid_scene`.
+    pub error_kind: Option<String>,
+    /// The failure's or the load error's message.
+    pub message: Option<String>,
+    /// Tool path length, metres (0 without a plan).
+    pub path_length_m: f64,
+    /// Mean motion range of joints 1–3, degrees.
+    pub mean_range_joints_1_3_deg: f64,
+    /// Eq. 11 summed over the nodes, degrees.
+    pub weighted_joint_motion_deg: f64,
+    /// Phase-1 reruns.
+    pub alternations: usize,
+    /// Phase-1 time, seconds.
+    pub phase1_time_s: f64,
+    /// Phase-2 time, seconds.
+    pub phase2_time_s: f64,
+    /// Wall time of the plan, seconds.
+    pub total_time_s: f64,
+}
+
+impl Summary {
+    /// The columns of [`Summary::csv_row`].
+    pub const CSV_HEADER: &'static str = "file,scene,status,error_kind,path_length_m,mean_range_joints_1_3_deg,\
+weighted_joint_motion_deg,alternations,phase1_time_s,phase2_time_s,total_time_s";
+
+    /// The row of a planned scene.
+    pub fn of_outcome(file: &str, outcome: &Outcome) -> Self {
+        let m = outcome.metrics();
+        let (status, error_kind, message) = match outcome.failure() {
+            None => ("ok", None, None),
+            Some(f) => ("failed", Some(f.kind.as_str().to_string()), Some(f.message.clone())),
+        };
+        Summary {
+            file: file.to_string(),
+            scene: outcome.header().scene.clone(),
+            status,
+            error_kind,
+            message,
+            path_length_m: m.path_length_m,
+            mean_range_joints_1_3_deg: m.mean_range_joints_1_3_deg,
+            weighted_joint_motion_deg: m.weighted_joint_motion_deg,
+            alternations: m.alternations,
+            phase1_time_s: m.phase1.time_s,
+            phase2_time_s: m.phase2_time_s,
+            total_time_s: m.total_time_s,
+        }
+    }
+
+    /// The row of a scene that did not load.
+    pub fn invalid(file: &str, error: &crate::error::RppError) -> Self {
+        Summary {
+            file: file.to_string(),
+            scene: String::new(),
+            status: "invalid",
+            error_kind: Some("invalid_scene".into()),
+            message: Some(error.to_string()),
+            path_length_m: 0.0,
+            mean_range_joints_1_3_deg: 0.0,
+            weighted_joint_motion_deg: 0.0,
+            alternations: 0,
+            phase1_time_s: 0.0,
+            phase2_time_s: 0.0,
+            total_time_s: 0.0,
+        }
+    }
+
+    /// One CSV line (no newline) in [`Summary::CSV_HEADER`] order; text fields quoted.
+    pub fn csv_row(&self) -> String {
+        let q = |s: &str| format!("\"{}\"", s.replace('"', "\"\""));
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            q(&self.file),
+            q(&self.scene),
+            self.status,
+            self.error_kind.as_deref().unwrap_or(""),
+            self.path_length_m,
+            self.mean_range_joints_1_3_deg,
+            self.weighted_joint_motion_deg,
+            self.alternations,
+            self.phase1_time_s,
+            self.phase2_time_s,
+            self.total_time_s
+        )
+    }
+}
+
+fn is_no_smoothing(s: &Smoothing) -> bool {
+    *s == Smoothing::None
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }

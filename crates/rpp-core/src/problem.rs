@@ -10,6 +10,10 @@ use crate::robot::Robot;
 use crate::scene::{describe, finite, Overrides, Scene};
 use nalgebra::Point3;
 
+/// Largest `planner.certify_depth` accepted: an interval is cut into at most 2^depth pieces, so a
+/// larger value could make one motion check run for hours instead of rejecting it.
+pub const MAX_CERTIFY_DEPTH: u32 = 20;
+
 /// A validated scene with everything built from it. Immutable; fields private so it stays valid.
 #[derive(Clone, Debug)]
 pub struct Problem {
@@ -52,7 +56,8 @@ impl Problem {
             scene.planner.collision_model,
             scene.planner.safety_factor,
         )
-        .map_err(|e| RppError::scene(src, "planner.safety_factor", e.to_string()))?;
+        .map_err(|e| RppError::scene(src, "planner.safety_factor", e.to_string()))?
+        .with_self_collision(scene.planner.self_collision.unwrap_or(false));
         let start_state = lattice.index_of(scene.start);
         let target_state = lattice.index_of(scene.target);
         let start_corners = anchor_candidates(&lattice, checker.world(), scene.start);
@@ -148,6 +153,21 @@ fn anchor_candidates(lattice: &Lattice, world: &CollisionWorld, p: [f64; 3]) -> 
         .collect()
 }
 
+/// Largest `planner.safety_factor`: the capsule radii it scales are squared in the distance
+/// tests, and a k of 1e155 overflowed them so that nothing collided. 100 is far past any real
+/// safety margin (the paper uses 1 to 2).
+pub const MAX_SAFETY_FACTOR: f64 = 100.0;
+
+/// A number for a message: plain when it is of everyday size, `1e300` style when huge or tiny
+/// (a 300-digit decimal helps no one).
+pub fn num(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// SPEC §6: every value and relation; the lattice and the obstacle world it needed on the way.
 fn validate(scene: &Scene) -> Result<(Lattice, CollisionWorld)> {
     let src = scene.source.as_str();
@@ -160,6 +180,7 @@ fn validate(scene: &Scene) -> Result<(Lattice, CollisionWorld)> {
         ("planner.safety_factor", p.safety_factor),
         ("planner.motion_step_m", p.motion_step_m),
         ("planner.max_joint_step_deg", p.max_joint_step_deg),
+        ("planner.posture_weight_deg", p.posture_weight_deg),
     ] {
         finite(src, k, v)?;
     }
@@ -179,20 +200,53 @@ fn validate(scene: &Scene) -> Result<(Lattice, CollisionWorld)> {
         return err("planner.episode_step_limit", "must be at least 1".into());
     }
     let n = 180.0 / p.posture_step_deg;
-    if !(p.posture_step_deg > 0.0 && (n - n.round()).abs() < 1e-9 && n.round() <= 36.0) {
+    if !(p.posture_step_deg > 0.0 && (n - n.round()).abs() < 1e-9 && (1.0..=36.0).contains(&n.round())) {
         return err(
             "planner.posture_step_deg",
             format!("must be 180°/n for a whole n from 1 to 36 (45 gives n = 4), got {}", p.posture_step_deg),
         );
     }
+    if p.certify_depth > MAX_CERTIFY_DEPTH {
+        return err(
+            "planner.certify_depth",
+            format!("must be at most {MAX_CERTIFY_DEPTH} (2^depth pieces per interval), got {}", p.certify_depth),
+        );
+    }
+    // Global Phase 2 tabulates M between every two grid orientations ((2n)³ of them before aliases).
+    if p.phase2 == crate::config::Phase2Kind::Global && n.round() > 6.0 {
+        return err(
+            "planner.posture_step_deg",
+            format!(
+                "phase2 = \"global\" needs posture_step_deg >= 30 (n <= 6), got {}; use phase2 = \"greedy\" for finer steps",
+                p.posture_step_deg
+            ),
+        );
+    }
     if p.singularity_eps < 0.0 {
         return err("planner.singularity_eps", format!("must be >= 0, got {}", p.singularity_eps));
     }
-    if p.safety_factor < 1.0 {
-        return err("planner.safety_factor", format!("must be >= 1 (paper §3.3.1), got {}", p.safety_factor));
+    if !(1.0..=MAX_SAFETY_FACTOR).contains(&p.safety_factor) {
+        return err(
+            "planner.safety_factor",
+            format!("must lie in [1, {MAX_SAFETY_FACTOR}] (paper §3.3.1), got {}", num(p.safety_factor)),
+        );
+    }
+    if p.posture_weight_deg < 0.0 {
+        return err("planner.posture_weight_deg", format!("must be >= 0, got {}", p.posture_weight_deg));
     }
     if p.motion_step_m.is_nan() || p.motion_step_m <= 0.0 {
         return err("planner.motion_step_m", format!("must be > 0, got {}", p.motion_step_m));
+    }
+    finite(src, "planner.blend_radius_m", p.blend_radius_m)?;
+    if p.blend_radius_m < 0.0 {
+        return err("planner.blend_radius_m", format!("must be >= 0, got {}", p.blend_radius_m));
+    }
+    if p.blend_radius_m > 0.0 {
+        // Not built yet (SPEC §8.6): refusing is better than silently planning sharp corners.
+        return err(
+            "planner.blend_radius_m",
+            format!("corner blends are not implemented yet; only 0 is accepted, got {}", p.blend_radius_m),
+        );
     }
     if p.max_joint_step_deg.is_nan() || p.max_joint_step_deg <= 0.0 {
         return err("planner.max_joint_step_deg", format!("must be > 0, got {}", p.max_joint_step_deg));
@@ -208,6 +262,13 @@ fn validate(scene: &Scene) -> Result<(Lattice, CollisionWorld)> {
                 format!("min {:?} exceeds max {:?} on axis {}", w.min, w.max, "xyz".as_bytes()[a] as char),
             );
         }
+    }
+    let extent = (0..3).map(|a| w.max[a] - w.min[a]).fold(0.0, f64::max);
+    if extent > 0.0 && w.step > extent {
+        return err(
+            "workspace.step",
+            format!("{} is larger than the workspace box (its widest side is {} m)", num(w.step), num(extent)),
+        );
     }
     let lattice = Lattice::new(w.min, w.max, w.step).map_err(|e| RppError::scene(src, "workspace", e.to_string()))?;
     let per_state = state_bytes(p.search);
@@ -243,8 +304,24 @@ fn validate(scene: &Scene) -> Result<(Lattice, CollisionWorld)> {
             return err(key, format!("{p:?} lies inside obstacle {j} ({})", describe(&scene.obstacles[j])));
         }
     }
-    if scene.start == scene.target {
-        return err("target.position", "equals start.position: there is nothing to plan".into());
+    // One rule for equal and for merely close end points: the same lattice state, or (off the
+    // lattice, SPEC §8.2) closer than the tolerance that makes a point a lattice point.
+    let same_state = matches!(
+        (lattice.index_of(scene.start), lattice.index_of(scene.target)),
+        (Some(a), Some(b)) if a == b
+    );
+    let gap = (0..3).map(|a| (scene.start[a] - scene.target[a]).powi(2)).sum::<f64>().sqrt();
+    if same_state || gap <= crate::lattice::POINT_TOLERANCE * w.step {
+        return err(
+            "target.position",
+            format!(
+                "{:?} is {} m from start.position {:?}, the same point on a lattice of step {}: there is nothing to plan",
+                scene.target,
+                num(gap),
+                scene.start,
+                num(w.step)
+            ),
+        );
     }
     Ok((lattice, world))
 }

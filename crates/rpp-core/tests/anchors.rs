@@ -7,7 +7,7 @@ use rpp_core::planner::plan;
 use rpp_core::problem::{Problem, MAX_LATTICE_BYTES};
 use rpp_core::scene::Scene;
 
-/// The paper's exp3 set-up (SPEC §6) with the given start, target, extra TOML and search.
+/// The paper's exp3 set-up (SPEC §6, motion checked at samples as in §5.4) with the given start, target, extra TOML and search.
 fn toml(start: [f64; 3], target: [f64; 3], extra: &str) -> String {
     format!(
         r#"
@@ -30,6 +30,8 @@ centers = [[0, 2, 0], [0, 2, 2], [0, 2, 1], [0, 1, -1], [0, 2, -1], [0, 1, 1], [
 {extra}
 [planner]
 search = "astar"
+# exp3's scene plans under the paper's sampled check; the certified one needs global Phase 2 here.
+motion_check = "sampled"
 "#
     )
 }

@@ -151,7 +151,7 @@ impl PyRobot {
             [4, 4] => return Err(PyValueError::new_err("ik_batch takes (N, 4, 4) poses; use ik for one (4, 4) pose")),
             s => return Err(PyValueError::new_err(format!("poses must have shape (4, 4) or (N, 4, 4), got {s:?}"))),
         };
-        let flat = row_major(&a);
+        let flat = row_major(&a)?;
         let flat: &[f64] = &flat;
         let solver = LimitedIk::new(&self.inner);
         // Index of the first pose that is not a rigid transform (usize::MAX: none).
@@ -174,7 +174,7 @@ impl PyRobot {
             }
         };
         let work = || guard(|| Ok(par_rows2(n, (6 * MAX_BRANCHES, 1), IK_CHUNK, PARALLEL_MIN, (f64::NAN, 0i64), fill)));
-        let (sols, counts) = if n >= PARALLEL_MIN { py.detach(work) } else { work() }?;
+        let (sols, counts) = if n >= PARALLEL_MIN { py.detach(work) } else { work() }??;
         let bad = first_bad.into_inner();
         if bad != usize::MAX {
             let why = pose_from_rows(&flat[bad * 16..bad * 16 + 16]).expect_err("pose was rejected");
@@ -191,6 +191,45 @@ impl PyRobot {
         let j = guard(|| Ok(self.inner.jacobian(&q)))?;
         let a = Array2::from_shape_fn((6, 6), |(r, c)| j[(r, c)]);
         Ok(a.into_pyarray(py))
+    }
+
+    /// The arm rebuilt from the state of `__reduce__` (pickle's and `copy`'s way back).
+    #[staticmethod]
+    fn _from_state(
+        name: &str,
+        joints_json: &str,
+        radii: [f64; 6],
+        weights: [f64; 6],
+        tool: [f64; 7],
+    ) -> PyResult<Self> {
+        let joints: [DhJoint; 6] = serde_json::from_str(joints_json)
+            .map_err(|e| PyValueError::new_err(format!("bad pickled robot joints: {e}")))?;
+        let [x, y, z, qi, qj, qk, qw] = tool;
+        let rot =
+            rpp_core::nalgebra::UnitQuaternion::from_quaternion(rpp_core::nalgebra::Quaternion::new(qw, qi, qj, qk));
+        let tool = rpp_core::nalgebra::Isometry3::from_parts(rpp_core::nalgebra::Translation3::new(x, y, z), rot);
+        let robot = Robot::new(name, joints, 0.0, weights)
+            .and_then(|r| r.with_link_radii(radii))
+            .and_then(|r| r.with_tool(tool))
+            .py()?;
+        Ok(PyRobot { inner: robot })
+    }
+
+    /// Pickle and `copy`: name, the DH joints in radians (as JSON, exact), radii, weights and the
+    /// tool (translation and quaternion `i, j, k, w`).
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (String, String, [f64; 6], [f64; 6], [f64; 7]))> {
+        let r = &self.inner;
+        let joints = serde_json::to_string(r.joints())
+            .map_err(|e| PyValueError::new_err(format!("robot joints do not serialise: {e}")))?;
+        let t = r.tool();
+        let (v, q) = (t.translation.vector, t.rotation.coords);
+        let tool = [v.x, v.y, v.z, q.x, q.y, q.z, q.w];
+        let rebuild = py.get_type::<PyRobot>().getattr("_from_state")?;
+        Ok((rebuild, (r.name().to_string(), joints, *r.link_radii(), *r.weights(), tool)))
     }
 
     fn __repr__(&self) -> String {

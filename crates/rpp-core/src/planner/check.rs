@@ -54,11 +54,16 @@ pub struct SceneReport {
     pub start: Reachability,
     /// Reachability at the target position.
     pub target: Reachability,
+    /// Whether self-collision is tested (SPEC §8.5).
+    pub self_collision: bool,
+    /// The capsule pairs exempt from self-collision, as segment labels (SPEC §8.5: adjacent, or at a
+    /// distance fixed by the design); listed whether or not self-collision is on.
+    pub self_collision_exempt: Vec<(String, String)>,
 }
 
 /// Measures a problem's lattice and the reachability of its end points without planning.
 pub fn check(problem: &Problem) -> SceneReport {
-    let cx = Context::new(problem);
+    let cx = Context::new(problem, None);
     let direction = &cx.direction;
     let keep: Vec<usize> = [problem.start_state(), problem.target_state()].into_iter().flatten().collect();
     let grid = cx.orientation_grid();
@@ -84,6 +89,13 @@ pub fn check(problem: &Problem) -> SceneReport {
             anchor: anchor(problem.target_anchor_candidates()),
             ..reachability(&cx.validity, scene.target, target_grid)
         },
+        self_collision: problem.checker().self_collision(),
+        self_collision_exempt: problem
+            .checker()
+            .self_collision_exempt()
+            .into_iter()
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+            .collect(),
     }
 }
 

@@ -4,7 +4,9 @@
 //! is decided once, in [`direction`].
 //!
 //! The rooms: [`validity`] (is a pose feasible, and why not), [`prune`] (§5.1), [`phase1`] (§5.2),
-//! [`phase2`] (§5.3, Algorithm 1), [`assemble`] (the plan document), [`check`] (`rpp check`).
+//! [`phase2`] (§5.3, Algorithm 1), [`global`] (§8.1, the least-cost placement of the whole path),
+//! [`smooth`] (SPEC §8.6 shortcuts, after Phase 2), [`assemble`] (the plan document, with the
+//! trajectory's timing), [`check`] (`rpp check`).
 //!
 //! Determinism: every parallel map collects its results in input order and every choice is made
 //! sequentially from that ordered list, so the plan does not depend on the number of threads.
@@ -12,26 +14,31 @@
 mod assemble;
 mod check;
 mod direction;
+mod global;
 mod phase1;
 mod phase2;
 mod prune;
+mod smooth;
 mod validity;
 
 pub use check::{check, Reachability, SceneReport};
 
-use crate::config::SearchKind;
+use crate::config::{Phase2Kind, SearchKind, Smoothing};
 use crate::error::{Result, RppError};
 use crate::motion::MotionParams;
-use crate::plan::{BlockedNode, FailureKind, Metrics, Outcome, PlanFailure};
+use crate::plan::{clean, BlockedNode, FailureKind, Metrics, Outcome, Phase2Metrics, PlanFailure};
 use crate::pose::pose_from_xyz_rpy;
 use crate::posture::{candidates, increments, Candidate, Increment};
 use crate::problem::Problem;
 use crate::search::dyna_q::EpisodeStats;
-use crate::search::{astar, BlockedStates, LatticePath, Phase1Error, Phase1Problem};
+use crate::search::{astar, BlockedStates, LatticePath, Mask, Phase1Error, Phase1Problem};
 use direction::{Direction, FirstConfigs};
+use global::{GlobalCache, Orientations};
 use phase2::{deepest, pick, Phase2Ok, StaticCache};
 use prune::{blocked_mask, obstacle_mask, position_reachable, LazyBlocked, LazyPrune};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use validity::{keyed, summarize, Reasons, Validity};
 
@@ -51,11 +58,19 @@ pub struct PlanProgress {
 /// Options of one planner call that are not part of the scene.
 #[derive(Default)]
 pub struct PlanOptions<'a> {
-    /// Rayon threads (None: Rayon's default). The plan does not depend on it.
+    /// Rayon threads, 1..=[`MAX_THREADS`] (None: one per core). The plan does not depend on it.
     pub threads: Option<usize>,
     /// Called every few episodes of Phase 1.
     pub progress: Option<&'a mut (dyn FnMut(PlanProgress) + Send)>,
+    /// Set by another thread to stop the plan: polled once per Dyna-Q episode and per Phase-2
+    /// node, so planning returns [`RppError::Cancelled`] within about one of those (Python's
+    /// Ctrl-C, a progress callback that raised).
+    pub cancel: Option<&'a AtomicBool>,
 }
+
+/// Most worker threads a call may ask for (`threads`, `--threads`): more than any machine rpp
+/// runs on has cores, few enough that starting them cannot exhaust the process.
+pub const MAX_THREADS: usize = 1024;
 
 /// Plans a problem with default options. The outcome is a plan or a planning failure with its data;
 /// an `Err` means an option was bad.
@@ -65,21 +80,119 @@ pub fn plan(problem: &Problem) -> Result<Outcome> {
 
 /// Plans a problem.
 pub fn plan_with(problem: &Problem, options: PlanOptions<'_>) -> Result<Outcome> {
-    let PlanOptions { threads, progress } = options;
-    with_threads(threads, move || Ok(Context::new(problem).run(progress)))
+    let PlanOptions { threads, progress, cancel } = options;
+    with_threads(threads, move || {
+        let outcome = Context::new(problem, cancel).run(progress);
+        // A cancelled run bails out with whatever failure was at hand; that is not the answer.
+        if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return Err(RppError::Cancelled);
+        }
+        Ok(outcome)
+    })
 }
 
-/// Runs `f` on a pool of `threads` Rayon threads (None: the global pool).
+/// Plans many problems at once (SPEC §8.7) on one pool of `threads` Rayon threads: the outcomes in
+/// input order, each the same as [`plan`] of that problem alone (a plan does not depend on the
+/// thread count). `done` is called with the number of problems finished so far, from the worker
+/// that finished one.
+pub fn plan_many(
+    problems: &[Problem],
+    threads: Option<usize>,
+    done: Option<&(dyn Fn(usize) + Sync)>,
+) -> Result<Vec<Outcome>> {
+    let finished = std::sync::atomic::AtomicUsize::new(0);
+    with_threads(threads, || {
+        Ok(problems
+            .par_iter()
+            .map(|p| {
+                let outcome = Context::new(p, None).run(None);
+                let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                if let Some(cb) = done {
+                    cb(n);
+                }
+                outcome
+            })
+            .collect())
+    })
+}
+
+/// Phase 2 of one Phase-1 path by each method (SPEC §8.1), for tests, benchmarks and `rpp paper`.
+/// Costs are radians of eq. 11 plus `posture_weight_deg · M` (in radians) per node.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Phase2Comparison {
+    /// Nodes of the Phase-1 path.
+    pub nodes: usize,
+    /// Greedy's placement (Algorithm 1): its cost in the global graph, or its failing node.
+    pub greedy: std::result::Result<f64, usize>,
+    /// Greedy's Σ eq. 11 alone, radians (as in its plan).
+    pub greedy_eq11: Option<f64>,
+    /// The lazy global search: its cost, or the failing node (`usize::MAX`: it ran out of the
+    /// planner's check budget, which only applies when `exhaustive` is false; the planner then uses
+    /// greedy's placement).
+    pub lazy: std::result::Result<f64, usize>,
+    /// The exhaustive dynamic programme over the same graph (every edge checked), when asked for.
+    pub exhaustive: Option<std::result::Result<f64, usize>>,
+    /// Vertices of the graph.
+    pub vertices: usize,
+    /// Edge checks of the lazy search.
+    pub lazy_checks: usize,
+    /// Edge checks of the exhaustive search (0 when not run).
+    pub exhaustive_checks: usize,
+}
+
+/// Runs the scene's Phase 1 once (the end-point checks and pruning first; `None` when those or
+/// Phase 1 fail), then on its path greedy Phase 2, the lazy global search and, with `exhaustive`,
+/// the exhaustive search of the same graph. Whatever `planner.phase2` says.
+pub fn compare_phase2(problem: &Problem, exhaustive: bool) -> Option<Phase2Comparison> {
+    let mut ctx = Context::new(problem, None);
+    if ctx.orientations.is_none() {
+        ctx.orientations = Some(Orientations::new(ctx.direction.reference, &ctx.increments, ctx.n));
+    }
+    ctx.compare(exhaustive)
+}
+
+/// Runs `f` on a pool of `threads` Rayon threads, 1..=[`MAX_THREADS`] (None: this process's
+/// default pool, one thread per core).
 pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> Result<T> + Send) -> Result<T> {
     match threads {
-        None => f(),
-        Some(0) => Err(RppError::InvalidInput("threads must be at least 1".into())),
+        None => process_pool()?.install(f),
+        Some(n) if !(1..=MAX_THREADS).contains(&n) => {
+            Err(RppError::InvalidInput(format!("threads must be in 1..={MAX_THREADS}, got {n}")))
+        }
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
             .map_err(|e| RppError::InvalidInput(format!("cannot start {n} threads: {e}")))?
             .install(f),
     }
+}
+
+/// The default pool of the current process, built on first use and again in a forked child.
+///
+/// Why not Rayon's global pool: `fork` copies only the calling thread, so a child of a process
+/// that had used the global pool inherits a pool whose workers do not exist, and the first
+/// parallel call waits for them forever (Python's `multiprocessing` forks by default on Linux).
+/// Keying the pool by process id gives the child a pool of its own.
+fn process_pool() -> Result<Arc<rayon::ThreadPool>> {
+    static POOL: Mutex<Option<(u32, Arc<rayon::ThreadPool>)>> = Mutex::new(None);
+    let pid = std::process::id();
+    let mut slot = POOL.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((owner, pool)) = slot.as_ref() {
+        if *owner == pid {
+            return Ok(pool.clone());
+        }
+    }
+    let pool = Arc::new(
+        rayon::ThreadPoolBuilder::new()
+            .build()
+            .map_err(|e| RppError::InvalidInput(format!("cannot start the worker threads: {e}")))?,
+    );
+    // The parent's pool is leaked, not dropped, in a child: dropping it would signal workers that
+    // were never copied.
+    if let Some(stale) = slot.replace((pid, pool.clone())) {
+        std::mem::forget(stale);
+    }
+    Ok(pool)
 }
 
 /// Everything fixed for one plan.
@@ -92,6 +205,12 @@ pub(crate) struct Context<'p> {
     increments: Vec<Increment>,
     direction: Direction,
     cache: StaticCache,
+    /// Global Phase 2 only (None with greedy): the posture grid from the reference and its M table.
+    orientations: Option<Orientations>,
+    /// Global Phase 2's vertices and motions, kept across first configurations and alternations.
+    global: GlobalCache,
+    /// [`PlanOptions::cancel`].
+    cancel: Option<&'p AtomicBool>,
 }
 
 /// A failure before it becomes the document: its kind, message and the nodes blocked so far.
@@ -120,7 +239,7 @@ struct Clock {
 }
 
 impl<'p> Context<'p> {
-    fn new(problem: &'p Problem) -> Self {
+    fn new(problem: &'p Problem, cancel: Option<&'p AtomicBool>) -> Self {
         let p = &problem.scene().planner;
         let direction = Direction::new(problem);
         let n = p.posture_divisions();
@@ -131,8 +250,17 @@ impl<'p> Context<'p> {
             n,
             increments: increments(n, direction.order),
             cache: StaticCache::new(problem.lattice().len() + 2, n, direction.reference),
+            orientations: (p.phase2 == Phase2Kind::Global)
+                .then(|| Orientations::new(direction.reference, &increments(n, direction.order), n)),
+            global: GlobalCache::new(),
             direction,
+            cancel,
         }
+    }
+
+    /// Whether the caller asked the plan to stop.
+    fn cancelled(&self) -> bool {
+        self.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
     }
 
     /// The orientations an accumulated RPY can take: `reference + (ix, iy, iz) · 180°/n`, aliases removed.
@@ -147,6 +275,16 @@ impl<'p> Context<'p> {
         let mut anchors = Anchors::default();
         let found = self.alternate(&mut metrics, &mut clock, &mut anchors, progress);
         metrics.phase2_time_s = clock.phase2;
+        if self.orientations.is_some() {
+            let last = self.global.last();
+            metrics.phase2 = Some(Phase2Metrics {
+                vertices: last.map_or(0, |l| l.vertices),
+                edges_checked: self.global.edges_checked(),
+                motions: self.global.motions(),
+                greedy_fallbacks: self.global.fallbacks(),
+                cost: if found.is_ok() { last.and_then(|l| l.cost).map(|c| clean(c.to_degrees())) } else { None },
+            });
+        }
         let mut header = assemble::header(self.problem, &self.direction);
         let (start_anchor, target_anchor) =
             if self.direction.reversed { (anchors.free, anchors.fixed) } else { (anchors.fixed, anchors.free) };
@@ -154,8 +292,16 @@ impl<'p> Context<'p> {
         header.target.anchor = target_anchor;
         match found {
             Ok((positions, ok, curve)) => {
+                let (positions, ok, smoothing) = match self.problem.scene().planner.smoothing {
+                    Smoothing::None => (positions, ok, None),
+                    Smoothing::Shortcut => {
+                        let (p, o, before) = smooth::shortcut(self, &self.direction, &positions, ok);
+                        (p, o, Some(before))
+                    }
+                };
                 let mut plan =
                     assemble::build_plan(self.problem, &self.direction, header, &positions, ok, metrics, curve);
+                plan.metrics.smoothing = smoothing;
                 plan.metrics.total_time_s = t0.elapsed().as_secs_f64();
                 Outcome::Planned(plan)
             }
@@ -254,7 +400,7 @@ impl<'p> Context<'p> {
                     curve: Vec::new(),
                 })
             } else {
-                phase1::run(p, scene.seed, &lattice_problem, &view, run, &mut progress)
+                phase1::run(p, scene.seed, &lattice_problem, &view, run, &mut progress, self.cancel)
             };
             let connectors = connector_length(d.fixed.position, d.fixed.state, lattice.point(a_fixed))
                 + connector_length(d.free.position, d.free.state, lattice.point(a_free));
@@ -349,8 +495,63 @@ impl<'p> Context<'p> {
         (keys, positions)
     }
 
+    /// See [`compare_phase2`].
+    fn compare(&self, exhaustive: bool) -> Option<Phase2Comparison> {
+        let problem = self.problem;
+        let p = &problem.scene().planner;
+        let d = &self.direction;
+        let (mut first_configs, _) = self.validity.valid_configs(&pose_from_xyz_rpy(d.fixed.position, d.reference));
+        let grid = self.orientation_grid();
+        if first_configs.is_empty() || !position_reachable(&self.validity, d.free.position, &grid, None) {
+            return None;
+        }
+        d.order_first_configs(problem.robot(), &mut first_configs);
+        // The exactness comparison is defined on lattice scenes (both ends on the lattice).
+        let (Some(start), Some(goal)) = (d.fixed.state, d.free.state) else { return None };
+        let keep = [start, goal];
+        let (blocked, _, _) = blocked_mask(problem, &self.validity, &grid, &keep);
+        let lattice_problem = Phase1Problem { lattice: problem.lattice(), blocked: &blocked, start, goal };
+        let found = phase1::run(p, problem.scene().seed, &lattice_problem, &Mask(&blocked), 0, &mut None, None).ok()?;
+        let states = &found.path.states;
+        let positions: Vec<[f64; 3]> = states.iter().map(|&s| problem.lattice().point(s)).collect();
+        let greedy = self.place_greedy(states, &positions, &first_configs);
+        // The planner's budget, except beside the exhaustive search (which is the exactness test).
+        let budget = (!exhaustive).then_some(global::MAX_CHECKS);
+        let (lazy, vertices, lazy_checks) = self.search_only(states, &positions, &first_configs, false, budget);
+        let (exhaustive, exhaustive_checks) = if exhaustive {
+            let (r, _, c) = self.search_only(states, &positions, &first_configs, true, None);
+            (Some(r.map_err(|d| d.expect("no budget"))), c)
+        } else {
+            (None, 0)
+        };
+        Some(Phase2Comparison {
+            nodes: states.len(),
+            greedy_eq11: greedy.as_ref().ok().map(|g| g.cost),
+            greedy: greedy.map(|g| self.placement_cost(&g.nodes)).map_err(|f| f.depth),
+            lazy: lazy.map_err(|d| d.unwrap_or(usize::MAX)),
+            exhaustive,
+            vertices,
+            lazy_checks,
+            exhaustive_checks,
+        })
+    }
+
     /// Phase 2 along one Phase-1 path from the first configurations, as the direction tries them.
     fn place(
+        &self,
+        keys: &[usize],
+        positions: &[[f64; 3]],
+        first_configs: &[[f64; 6]],
+    ) -> std::result::Result<Phase2Ok, phase2::Phase2Fail> {
+        if self.orientations.is_some() {
+            return self.global(keys, positions, first_configs);
+        }
+        self.place_greedy(keys, positions, first_configs)
+    }
+
+    /// Greedy Phase 2 (Algorithm 1) from the first configurations, as the direction tries them.
+    /// `keys` name the nodes' static-cache entries (see [`Context::node_keys`]).
+    fn place_greedy(
         &self,
         keys: &[usize],
         positions: &[[f64; 3]],

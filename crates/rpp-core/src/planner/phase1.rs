@@ -4,6 +4,7 @@ use super::PlanProgress;
 use crate::config::{PlannerConfig, SearchKind};
 use crate::search::dyna_q::{self, DynaQParams, EpisodeStats};
 use crate::search::{astar, BlockedStates, LatticePath, Phase1Error, Phase1Problem};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// What one Phase-1 run gives.
 pub(crate) struct Phase1Run {
@@ -31,8 +32,9 @@ pub(crate) fn dyna_q_params(p: &PlannerConfig, seed: u64, run: usize) -> DynaQPa
     }
 }
 
-/// One Phase-1 run on `problem`; `progress` sees the episodes of Dyna-Q. A* asks `blocked` (which
-/// may prune lazily, SPEC §8.2); Dyna-Q reads `problem.blocked`, which must then hold the pruning.
+/// One Phase-1 run on `problem`; `progress` sees the episodes of Dyna-Q, `cancel` (when set)
+/// ends training before the next episode. A* asks `blocked` (which may prune lazily, SPEC §8.2);
+/// Dyna-Q reads `problem.blocked`, which must then hold the pruning.
 pub(crate) fn run(
     p: &PlannerConfig,
     seed: u64,
@@ -40,7 +42,9 @@ pub(crate) fn run(
     blocked: &dyn BlockedStates,
     run: usize,
     progress: &mut Option<&mut (dyn FnMut(PlanProgress) + Send)>,
+    cancel: Option<&AtomicBool>,
 ) -> Result<Phase1Run, Phase1Error> {
+    let stop = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
     match p.search {
         SearchKind::Astar => astar::astar_on(problem.lattice, blocked, problem.start, problem.goal)
             .map(|path| Phase1Run { path, episodes: 0, converged: None, curve: Vec::new() }),
@@ -56,9 +60,9 @@ pub(crate) fn run(
                             greedy_steps: pr.greedy_steps,
                         })
                     };
-                    dyna_q::train(problem, &params, Some(&mut forward))?
+                    dyna_q::train_until(problem, &params, Some(&mut forward), &stop)?
                 }
-                None => dyna_q::train(problem, &params, None)?,
+                None => dyna_q::train_until(problem, &params, None, &stop)?,
             };
             Ok(Phase1Run {
                 path: out.path,
