@@ -32,6 +32,11 @@ pub struct Reachability {
     pub non_singular: usize,
     /// Of those, also collision-free: the valid configurations.
     pub collision_free: usize,
+    /// Whether the position is a lattice point (then it is its own anchor, SPEC §8.2).
+    pub on_lattice: bool,
+    /// The anchor Phase 1 starts with (SPEC §8.2): the position itself on the lattice, else the
+    /// first candidate corner not pruned; `None` when there is none (`no_anchor`).
+    pub anchor: Option<[f64; 3]>,
 }
 
 /// What `rpp check` reports: the scene is valid, and how hard it looks.
@@ -59,17 +64,27 @@ pub struct SceneReport {
 /// Measures a problem's lattice and the reachability of its end points without planning.
 pub fn check(problem: &Problem) -> SceneReport {
     let cx = Context::new(problem, None);
-    let keep = [problem.start_state(), problem.target_state()];
+    let keep: Vec<usize> = [problem.start_state(), problem.target_state()].into_iter().flatten().collect();
     let grid = cx.orientation_grid();
-    let (_, by_obstacles, pruned) = blocked_mask(problem, &cx.validity, &grid, &keep);
+    let (blocked, by_obstacles, pruned) = blocked_mask(problem, &cx.validity, &grid, &keep);
+    let lattice = problem.lattice();
+    let anchor = |candidates: &[usize]| candidates.iter().find(|&&s| !blocked[s]).map(|&s| lattice.point(s));
     let (start, target) = end_points(&cx, &grid);
     SceneReport {
         lattice_dims: problem.lattice().dims(),
         lattice_states: problem.lattice().len(),
         blocked_by_obstacles: by_obstacles,
         pruned_unreachable: pruned,
-        start,
-        target,
+        start: Reachability {
+            on_lattice: problem.start_state().is_some(),
+            anchor: anchor(problem.start_anchor_candidates()),
+            ..start
+        },
+        target: Reachability {
+            on_lattice: problem.target_state().is_some(),
+            anchor: anchor(problem.target_anchor_candidates()),
+            ..target
+        },
         self_collision: problem.checker().self_collision(),
         self_collision_exempt: problem
             .checker()
@@ -114,6 +129,8 @@ fn reachability(validity: &Validity<'_>, p: [f64; 3], grid: &[Candidate]) -> Rea
         within_limits: 0,
         non_singular: 0,
         collision_free: 0,
+        on_lattice: true,
+        anchor: None,
     };
     for c in grid {
         let mut feasible = false;

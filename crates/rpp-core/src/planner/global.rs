@@ -221,7 +221,10 @@ pub(crate) enum EdgeReject {
 struct PathGraph<'a, 'p> {
     ctx: &'a Context<'p>,
     orientations: &'a Orientations,
+    /// Each layer's static-cache key (its lattice state, or an off-lattice end's key, SPEC §8.2).
     states: &'a [usize],
+    /// Each layer's position.
+    positions: &'a [[f64; 3]],
     /// `poses[k][o]` is computed on demand from the state's point and the orientation.
     layers: Vec<Arc<NodeLayer>>,
     /// `posture_weight_deg` in radians of eq. 11 per increment.
@@ -230,8 +233,7 @@ struct PathGraph<'a, 'p> {
 
 impl PathGraph<'_, '_> {
     fn pose(&self, layer: usize, orientation: u16) -> Isometry3<f64> {
-        let p = self.ctx.problem.lattice().point(self.states[layer]);
-        pose_at(p, &self.orientations.list[orientation as usize])
+        pose_at(self.positions[layer], &self.orientations.list[orientation as usize])
     }
 
     fn motion(&self, key: MotionKey, compute: impl FnOnce() -> Result<Vec<[f64; 6]>, Rejection>) -> MotionResult {
@@ -306,12 +308,11 @@ impl LadderGraph for PathGraph<'_, '_> {
 }
 
 impl Context<'_> {
-    /// The vertices of node `state` (layers ≥ 1), computed once per plan.
-    fn node_layer(&self, state: usize) -> Arc<NodeLayer> {
+    /// The vertices of the node keyed `state` at `point` (layers ≥ 1), computed once per plan.
+    fn node_layer(&self, state: usize, point: [f64; 3]) -> Arc<NodeLayer> {
         if let Some(l) = self.global.layers.lock().expect("layer cache").get(&state) {
             return l.clone();
         }
-        let point = self.problem.lattice().point(state);
         let robot = self.validity.robot();
         let eps = self.problem.scene().planner.singularity_eps;
         let orientations = self.orientations.as_ref().expect("global Phase 2 has its orientations");
@@ -339,8 +340,7 @@ impl Context<'_> {
     }
 
     /// The static reasons of a node without vertices: every orientation's rejected IK solutions.
-    fn empty_node_reasons(&self, state: usize) -> Reasons {
-        let point = self.problem.lattice().point(state);
+    fn empty_node_reasons(&self, point: [f64; 3]) -> Reasons {
         let mut reasons = Reasons::new();
         for c in &self.orientations.as_ref().expect("global Phase 2 has its orientations").list {
             self.validity.classify(&pose_at(point, c), &mut reasons);
@@ -349,15 +349,21 @@ impl Context<'_> {
     }
 
     /// The graph of one Phase-1 path, for [`Context::global`] and [`Context::search_only`].
-    fn path_graph<'a>(&'a self, states: &'a [usize], first_configs: &[[f64; 6]]) -> PathGraph<'a, 'a> {
+    fn path_graph<'a>(
+        &'a self,
+        states: &'a [usize],
+        positions: &'a [[f64; 3]],
+        first_configs: &[[f64; 6]],
+    ) -> PathGraph<'a, 'a> {
         let orientations = self.orientations.as_ref().expect("global Phase 2 has its orientations");
         let mut layers =
             vec![Arc::new(NodeLayer { orientation: vec![0; first_configs.len()], q: first_configs.to_vec() })];
-        layers.extend(states[1..].iter().map(|&s| self.node_layer(s)));
+        layers.extend((1..states.len()).map(|k| self.node_layer(states[k], positions[k])));
         PathGraph {
             ctx: self,
             orientations,
             states,
+            positions,
             layers,
             weight: self.problem.scene().planner.posture_weight_deg.to_radians(),
         }
@@ -368,11 +374,12 @@ impl Context<'_> {
     pub(crate) fn search_only(
         &self,
         states: &[usize],
+        positions: &[[f64; 3]],
         first_configs: &[[f64; 6]],
         exhaustive: bool,
         max_checks: Option<usize>,
     ) -> (std::result::Result<f64, Option<usize>>, usize, usize) {
-        let graph = self.path_graph(states, first_configs);
+        let graph = self.path_graph(states, positions, first_configs);
         let out = if exhaustive {
             crate::ladder::exhaustive_shortest_path(&graph)
         } else {
@@ -410,7 +417,7 @@ impl Context<'_> {
         first_configs: &[[f64; 6]],
     ) -> std::result::Result<Phase2Ok, Phase2Fail> {
         let orientations = self.orientations.as_ref().expect("global Phase 2 has its orientations");
-        let graph = self.path_graph(states, first_configs);
+        let graph = self.path_graph(states, positions, first_configs);
         let out =
             lazy_shortest_path(&graph, &LazyOptions { batch: BATCH, upper_bound: None, max_checks: Some(MAX_CHECKS) });
         *self.global.edges_checked.lock().expect("counter") += out.stats.edges_checked;
@@ -434,7 +441,7 @@ impl Context<'_> {
                 Ok(Phase2Ok { nodes, segments, cost })
             }
             Err(LadderFailure::EmptyLayer { layer }) => {
-                Err(Phase2Fail { depth: layer, reasons: self.empty_node_reasons(states[layer]) })
+                Err(Phase2Fail { depth: layer, reasons: self.empty_node_reasons(positions[layer]) })
             }
             Err(LadderFailure::Stuck { deepest, rejections }) => {
                 let mut reasons = Reasons::new();
