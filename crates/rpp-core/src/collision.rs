@@ -744,8 +744,6 @@ impl CollisionWorld {
     }
 }
 
-/// `O1..O6, M2, M3` at one configuration (the points of [`Chain`]).
-type ChainPoints = [Vector3<f64>; 8];
 
 /// One centre segment of a model: start point, end point, the link it envelops, its label.
 #[derive(Clone, Copy, Debug)]
@@ -780,7 +778,22 @@ const PAPER_SEGMENTS: [SegmentDef; 5] = [
     seg(O5, O6, 5, "O5->O6"),
 ];
 
-const MAX_SEGMENTS: usize = 7;
+/// Most arm segments of a model (`full`).
+const MAX_ARM_SEGMENTS: usize = 7;
+
+/// Arm segments, the O6 -> TCP capsule and the tool capsules (SPEC §8.4).
+const MAX_SEGMENTS: usize = MAX_ARM_SEGMENTS + 1 + crate::robot::MAX_TOOL_CAPSULES;
+
+/// Labels of the tool segments: the O6 -> TCP capsule, then `tool[i]` of `[robot] tool_capsules`.
+const TOOL_LABELS: [&str; 1 + crate::robot::MAX_TOOL_CAPSULES] =
+    ["O6->TCP", "tool[0]", "tool[1]", "tool[2]", "tool[3]", "tool[4]", "tool[5]", "tool[6]", "tool[7]"];
+
+/// A tool segment in the flange frame (frame 6): start and `end - start`, metres.
+#[derive(Clone, Copy, Debug)]
+struct ToolSegment {
+    a: Vector3<f64>,
+    d: Vector3<f64>,
+}
 
 /// A centre segment at a configuration, ready for distance queries.
 #[derive(Clone, Copy, Debug)]
@@ -873,6 +886,9 @@ pub struct CollisionChecker {
     /// `1 / (k |b - a|)^2`: a constant of the DH table, so no division per check.
     segment_inv_len2: [f64; MAX_SEGMENTS],
     n_segments: usize,
+    /// Segments `n_arm..n_segments` are the tool's, in the flange frame (`tool[k - n_arm]`).
+    n_arm: usize,
+    tool_segments: [ToolSegment; 1 + crate::robot::MAX_TOOL_CAPSULES],
 }
 
 impl CollisionChecker {
@@ -886,6 +902,8 @@ impl CollisionChecker {
             segment_radius: [0.0; MAX_SEGMENTS],
             segment_inv_len2: [1.0; MAX_SEGMENTS],
             n_segments: 0,
+            n_arm: 0,
+            tool_segments: [ToolSegment { a: Vector3::zeros(), d: Vector3::zeros() }; 1 + crate::robot::MAX_TOOL_CAPSULES],
             robot,
             world,
             model,
@@ -906,6 +924,29 @@ impl CollisionChecker {
                 c.segment_radius[c.n_segments] = c.robot.link_radii()[def.link as usize - 1];
                 c.n_segments += 1;
             }
+        }
+        c.n_arm = c.n_segments;
+        // Tool geometry (SPEC §8.4), in the flange frame: the capsule O6 -> TCP, then each tool
+        // capsule (tool frame, so `tool * a`). Labelled with the link of the flange, 6.
+        let tool = *c.robot.tool();
+        let mut tool_defs: Vec<(usize, Vector3<f64>, Vector3<f64>, f64)> = Vec::new();
+        if c.robot.tool_radius() > 0.0 {
+            tool_defs.push((0, Vector3::zeros(), tool.translation.vector, c.robot.tool_radius()));
+        }
+        for (i, tc) in c.robot.tool_capsules().iter().enumerate() {
+            let a = (tool * Point3::from(tc.a)).coords;
+            let b = (tool * Point3::from(tc.b)).coords;
+            tool_defs.push((i + 1, a, b, tc.radius));
+        }
+        for (label, a, b, r) in tool_defs {
+            let len = (b - a).norm();
+            let k = c.n_segments;
+            c.segments[k] = seg(O6, O6, 6, TOOL_LABELS[label]);
+            c.tool_segments[k - c.n_arm] = ToolSegment { a, d: b - a };
+            // A ball (a = b) has no direction: `t` is then 0 and the distance is to `a`.
+            c.segment_inv_len2[k] = if len > 1e-12 { 1.0 / (safety_factor * len).powi(2) } else { 0.0 };
+            c.segment_radius[k] = r;
+            c.n_segments += 1;
         }
         Ok(c)
     }
@@ -930,12 +971,12 @@ impl CollisionChecker {
     /// The model's segments at `q`, safety factor applied, in a fixed array.
     #[inline]
     fn hot_segments(&self, q: &[f64; 6]) -> ([HotSegment; MAX_SEGMENTS], usize) {
-        self.hot_segments_at(&self.robot.chain(q).pts)
+        self.hot_segments_at(&self.robot.chain(q))
     }
 
     /// The model's segments on chain points already computed.
     #[inline]
-    fn hot_segments_at(&self, pts: &ChainPoints) -> ([HotSegment; MAX_SEGMENTS], usize) {
+    fn hot_segments_at(&self, chain: &Chain) -> ([HotSegment; MAX_SEGMENTS], usize) {
         let mut out = [HotSegment {
             a: Vector3::zeros(),
             d: Vector3::x(),
@@ -946,17 +987,26 @@ impl CollisionChecker {
             def: FULL_SEGMENTS[0],
         }; MAX_SEGMENTS];
         for (k, hs) in out.iter_mut().enumerate().take(self.n_segments) {
-            *hs = self.hot_segment(pts, k);
+            *hs = self.hot_segment(chain, k);
         }
         (out, self.n_segments)
     }
 
-    /// Segment `k` of the model on chain points `pts`, safety factor applied.
+    /// Segment `k` of the model on the chain of a configuration, safety factor applied.
     #[inline(always)]
-    fn hot_segment(&self, pts: &ChainPoints, k: usize) -> HotSegment {
+    fn hot_segment(&self, chain: &Chain, k: usize) -> HotSegment {
         let def = self.segments[k];
-        let a = pts[def.start as usize];
-        let d = (pts[def.end as usize] - a) * self.safety_factor;
+        let pts = &chain.pts;
+        let (a, d) = if k < self.n_arm {
+            let a = pts[def.start as usize];
+            (a, (pts[def.end as usize] - a) * self.safety_factor)
+        } else {
+            // Tool segment: from the flange frame (O6; x6, y6, z6) to the world.
+            let t = &self.tool_segments[k - self.n_arm];
+            let (x6, y6, z6) = (&chain.x6, &chain.y6, &chain.z[5]);
+            let a = pts[O6 as usize] + x6 * t.a.x + y6 * t.a.y + z6 * t.a.z;
+            (a, (x6 * t.d.x + y6 * t.d.y + z6 * t.d.z) * self.safety_factor)
+        };
         let r = self.segment_radius[k];
         let b = a + d;
         HotSegment {
@@ -1001,7 +1051,7 @@ impl CollisionChecker {
     /// the singularity test): each capsule is built only when the ones before it are free.
     #[inline(always)]
     pub(crate) fn first_contact_chain(&self, chain: &Chain) -> Option<Contact> {
-        (0..self.n_segments).find_map(|k| self.segment_contact(&self.hot_segment(&chain.pts, k)))
+        (0..self.n_segments).find_map(|k| self.segment_contact(&self.hot_segment(chain, k)))
     }
 
     /// [`CollisionChecker::first_contact`] on an envelope already computed (the distance half of a
@@ -1056,7 +1106,7 @@ impl CollisionChecker {
     fn clearance_min_chain(&self, chain: &Chain, stop_below: f64) -> f64 {
         let mut best = f64::INFINITY;
         for k in 0..self.n_segments {
-            best = self.world.segment_clearance_min(&self.hot_segment(&chain.pts, k), best);
+            best = self.world.segment_clearance_min(&self.hot_segment(chain, k), best);
             if best.is_nan() || best < stop_below {
                 break;
             }

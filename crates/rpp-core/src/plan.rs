@@ -4,7 +4,7 @@ use crate::collision::{Obstacle, Shape};
 use crate::config::{CollisionModel, Interpolation, Mode, Reward, SearchKind, Selection};
 pub use crate::pose::clean;
 use crate::pose::{pose_from_xyz_rpy, rpy_to_rotation, wrap_deg};
-use crate::robot::{DhRowDeg, Robot};
+use crate::robot::{DhRowDeg, Robot, ToolCapsule};
 use crate::search::dyna_q::EpisodeStats;
 use nalgebra::UnitQuaternion;
 use serde::Serialize;
@@ -31,8 +31,79 @@ pub struct RobotInfo {
     pub collision_model: CollisionModel,
     /// Safety factor k.
     pub safety_factor: f64,
-    /// Singular when `|det J| <= singularity_eps`.
+    /// Singular when `|det J| <= singularity_eps`, m³ (SPEC §8.4: the value used, scaled default
+    /// or the scene's).
     pub singularity_eps: f64,
+    /// World pose of DH frame 0 (SPEC §8.4; for a URDF arm the scene's `base` times the
+    /// conversion's `urdf.dh_base`); absent when it is the identity.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub base: Option<FrameInfo>,
+    /// DH frame 6 -> TCP (for a URDF arm `urdf.dh_flange` times the scene's `tool`); absent when
+    /// the identity.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tool: Option<FrameInfo>,
+    /// Radius of the capsule O6 -> TCP, metres; absent when none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tool_radius: Option<f64>,
+    /// Tool capsules in the tool frame; absent when none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tool_capsules: Option<Vec<ToolCapsule>>,
+    /// Velocity limits, degrees/s (null where not given); absent when none is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_velocity_deg_s: Option<[Option<f64>; 6]>,
+    /// Acceleration limits, degrees/s²; absent when none is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_acceleration_deg_s2: Option<[Option<f64>; 6]>,
+    /// The URDF the arm came from; absent for a preset or DH table.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub urdf: Option<UrdfInfo>,
+}
+
+/// A rigid transform as files give it: position (m) and SPEC §2 RPY (degrees).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FrameInfo {
+    /// Metres.
+    pub position: [f64; 3],
+    /// Degrees, SPEC §2.
+    pub rpy_deg: [f64; 3],
+}
+
+impl FrameInfo {
+    /// The transform's position and RPY.
+    pub fn new(t: &nalgebra::Isometry3<f64>) -> Self {
+        let a = crate::pose::pose_to_array_deg(t);
+        FrameInfo { position: [a[0], a[1], a[2]], rpy_deg: [a[3], a[4], a[5]] }
+    }
+}
+
+/// One moving joint of a URDF chain, fixed joints folded in (`robot::urdf::UrdfJoint`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct UrdfJointInfo {
+    /// URDF joint name.
+    pub name: String,
+    /// Joint frame in the previous moving joint's child link (in `base_link` for the first).
+    pub origin: FrameInfo,
+    /// Unit axis in the joint frame.
+    pub axis: [f64; 3],
+}
+
+/// The URDF block of the robot (SPEC §8.4).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct UrdfInfo {
+    /// The file as the scene names it.
+    pub file: String,
+    /// First link of the chain.
+    pub base_link: String,
+    /// Last link of the chain.
+    pub tip_link: String,
+    /// DH frame 0 in `base_link`.
+    pub dh_base: FrameInfo,
+    /// `tip_link` in DH frame 6.
+    pub dh_flange: FrameInfo,
+    /// The six moving joints from the base out.
+    pub chain: Vec<UrdfJointInfo>,
+    /// `tip_link` in the child link of the sixth joint.
+    pub tip: FrameInfo,
 }
 
 impl RobotInfo {
@@ -47,6 +118,38 @@ impl RobotInfo {
             collision_model,
             safety_factor,
             singularity_eps,
+            base: (*robot.base() != nalgebra::Isometry3::identity()).then(|| FrameInfo::new(robot.base())),
+            tool: (*robot.tool() != nalgebra::Isometry3::identity()).then(|| FrameInfo::new(robot.tool())),
+            tool_radius: (robot.tool_radius() > 0.0).then_some(robot.tool_radius()),
+            tool_capsules: (!robot.tool_capsules().is_empty()).then(|| robot.tool_capsules().to_vec()),
+            max_velocity_deg_s: robot
+                .max_velocity()
+                .iter()
+                .any(Option::is_some)
+                .then(|| robot.max_velocity().map(|v| v.map(|x| clean(x.to_degrees())))),
+            max_acceleration_deg_s2: robot
+                .max_acceleration()
+                .iter()
+                .any(Option::is_some)
+                .then(|| robot.max_acceleration().map(|v| v.map(|x| clean(x.to_degrees())))),
+            urdf: robot.urdf_source().map(|u| UrdfInfo {
+                file: u.file.clone(),
+                base_link: u.base_link.clone(),
+                tip_link: u.tip_link.clone(),
+                dh_base: FrameInfo::new(&u.dh_base),
+                dh_flange: FrameInfo::new(&u.dh_flange),
+                chain: u
+                    .chain
+                    .joints
+                    .iter()
+                    .map(|j| UrdfJointInfo {
+                        name: j.name.clone(),
+                        origin: FrameInfo::new(&j.origin),
+                        axis: [j.axis.x, j.axis.y, j.axis.z],
+                    })
+                    .collect(),
+                tip: FrameInfo::new(&u.chain.tip),
+            }),
         }
     }
 }

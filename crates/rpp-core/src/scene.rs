@@ -10,8 +10,8 @@ use crate::collision::Obstacle;
 use crate::config::{CollisionModel, Interpolation, Mode, PlannerConfig, Reward, SearchKind, Selection};
 use crate::error::{Result, RppError};
 use crate::robot::presets::{paper_6dof, PAPER_WEIGHTS};
-use crate::robot::{DhJoint, DhRowDeg, Robot};
-use nalgebra::{Point3, UnitQuaternion, Vector3};
+use crate::robot::{DhJoint, DhRowDeg, Robot, ToolCapsule, UrdfSource};
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 use std::path::Path;
 
@@ -84,6 +84,37 @@ struct RawRobot {
     link_radius: Option<f64>,
     link_radii: Option<[f64; 6]>,
     weights: Option<[f64; 6]>,
+    base: Option<RawFrame>,
+    tool: Option<RawFrame>,
+    tool_radius: Option<f64>,
+    tool_capsules: Option<Vec<ToolCapsule>>,
+    min_deg: Option<[f64; 6]>,
+    max_deg: Option<[f64; 6]>,
+    offset_deg: Option<[f64; 6]>,
+    urdf: Option<String>,
+    base_link: Option<String>,
+    tip_link: Option<String>,
+    max_velocity_deg_s: Option<[f64; 6]>,
+    max_acceleration_deg_s2: Option<[f64; 6]>,
+}
+
+/// `[robot] base` / `tool` (SPEC §8.4): a position (m) and an orientation (SPEC §2 RPY, degrees),
+/// each zero when left out.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFrame {
+    position: Option<[f64; 3]>,
+    rpy_deg: Option<[f64; 3]>,
+}
+
+impl RawFrame {
+    fn pose(&self, src: &str, key: &str) -> Result<Isometry3<f64>> {
+        let p = self.position.unwrap_or([0.0; 3]);
+        let r = self.rpy_deg.unwrap_or([0.0; 3]);
+        finite_all(src, &format!("{key}.position"), &p)?;
+        finite_all(src, &format!("{key}.rpy_deg"), &r)?;
+        Ok(crate::pose::pose_from_xyz_rpy(p, r.map(f64::to_radians)))
+    }
 }
 
 #[derive(Deserialize)]
@@ -432,43 +463,10 @@ impl Scene {
     }
 
     fn from_raw(raw: RawScene, src: &str, default_name: &str) -> Result<Scene> {
-        let err = |key: &str, msg: String| RppError::scene(src, key, msg);
-        let rr = raw.robot.unwrap_or(RawRobot {
-            preset: None,
-            name: None,
-            joints: None,
-            link_radius: None,
-            link_radii: None,
-            weights: None,
-        });
-        let mut robot = match (&rr.preset, &rr.joints) {
-            (Some(_), Some(_)) => return Err(err("robot", "give either `preset` or `joints`, not both".into())),
-            (Some(p), None) => Robot::preset(p).map_err(|e| err("robot.preset", e.to_string()))?,
-            (None, Some(rows)) => {
-                if rows.len() != 6 {
-                    return Err(err("robot.joints", format!("needs exactly 6 rows, got {}", rows.len())));
-                }
-                let mut j = [DhJoint::from_deg(0.0, 0.0, 0.0, 0.0, 0.0, 0.0); 6];
-                for (i, r) in rows.iter().enumerate() {
-                    j[i] = r.to_joint().map_err(|(k, m)| err(&format!("robot.joints[{i}].{k}"), m))?;
-                }
-                let name = rr.name.clone().unwrap_or_else(|| "custom".into());
-                Robot::new(name, j, 0.5, PAPER_WEIGHTS).map_err(|e| err("robot.joints", e.to_string()))?
-            }
-            (None, None) => paper_6dof(),
+        let robot = match raw.robot {
+            Some(rr) => raw_robot(src, rr)?,
+            None => paper_6dof(),
         };
-        if let Some(r) = rr.link_radius {
-            finite(src, "robot.link_radius", r)?;
-            robot = robot.with_link_radius(r).map_err(|e| err("robot.link_radius", e.to_string()))?;
-        }
-        if let Some(r) = rr.link_radii {
-            finite_all(src, "robot.link_radii", &r)?;
-            robot = robot.with_link_radii(r).map_err(|e| err("robot.link_radii", e.to_string()))?;
-        }
-        if let Some(w) = rr.weights {
-            finite_all(src, "robot.weights", &w)?;
-            robot = robot.with_weights(w).map_err(|e| err("robot.weights", e.to_string()))?;
-        }
 
         let ws = raw.workspace.unwrap_or(RawWorkspace { step: None, min: None, max: None });
         let workspace = Workspace {
@@ -490,6 +488,7 @@ impl Scene {
         let obstacles = raw_obstacles(src, &raw.obstacles)?;
 
         let mut planner = PlannerConfig::default();
+        let raw_singularity_eps = raw.planner.as_ref().and_then(|p| p.singularity_eps);
         if let Some(p) = raw.planner {
             macro_rules! set {
                 ($f:ident) => {
@@ -504,7 +503,6 @@ impl Scene {
             set!(planning_steps);
             set!(alpha);
             set!(posture_step_deg);
-            set!(singularity_eps);
             set!(collision_model);
             set!(safety_factor);
             set!(interpolation);
@@ -517,6 +515,8 @@ impl Scene {
             set!(max_alternations);
             planner.gamma = p.gamma;
         }
+        // SPEC §8.4: the default scales with the arm (1e-3 exactly for the paper arm).
+        planner.singularity_eps = raw_singularity_eps.unwrap_or_else(|| robot.default_singularity_eps());
 
         check_obstacles(src, &obstacles)?;
         Ok(Scene {
@@ -537,6 +537,156 @@ impl Scene {
         })
     }
 }
+
+/// The `[robot]` table (SPEC §6, §8.4): a preset, an inline DH table or a URDF chain (else the paper
+/// arm), then the overrides in this order: limits and offsets, radii, weights, base, tool and tool
+/// geometry, velocity and acceleration limits. Errors name the key (a URDF's own errors name its
+/// link or joint too).
+fn raw_robot(src: &str, rr: RawRobot) -> Result<Robot> {
+    let err = |key: &str, msg: String| RppError::scene(src, key, msg);
+    let sources = [rr.preset.is_some(), rr.joints.is_some(), rr.urdf.is_some()];
+    if sources.iter().filter(|s| **s).count() > 1 {
+        return Err(err("robot", "give one of `preset`, `joints` or `urdf`, not several".into()));
+    }
+    if rr.urdf.is_none() {
+        for (k, v) in [("robot.base_link", &rr.base_link), ("robot.tip_link", &rr.tip_link)] {
+            if v.is_some() {
+                return Err(err(k, "only goes with `urdf`".into()));
+            }
+        }
+    }
+    // For a URDF: the conversion's frame 0 in `base_link` and `tip_link` in frame 6 (SPEC §8.4: the
+    // scene's base places `base_link`, the scene's tool follows `tip_link`).
+    let mut dh_base = Isometry3::identity();
+    let mut dh_flange = Isometry3::identity();
+    let mut urdf_velocity = [None; 6];
+    let mut urdf_source = None;
+    let mut robot = match (&rr.preset, &rr.joints, &rr.urdf) {
+        (Some(p), _, _) => Robot::preset(p).map_err(|e| err("robot.preset", e.to_string()))?,
+        (_, Some(rows), _) => {
+            if rows.len() != 6 {
+                return Err(err("robot.joints", format!("needs exactly 6 rows, got {}", rows.len())));
+            }
+            let mut j = [DhJoint::from_deg(0.0, 0.0, 0.0, 0.0, 0.0, 0.0); 6];
+            for (i, r) in rows.iter().enumerate() {
+                j[i] = r.to_joint().map_err(|(k, m)| err(&format!("robot.joints[{i}].{k}"), m))?;
+            }
+            let name = rr.name.clone().unwrap_or_else(|| "custom".into());
+            Robot::new(name, j, 0.5, PAPER_WEIGHTS).map_err(|e| err("robot.joints", e.to_string()))?
+        }
+        (_, _, Some(file)) => {
+            let (Some(base_link), Some(tip_link)) = (&rr.base_link, &rr.tip_link) else {
+                let missing = if rr.base_link.is_none() { "robot.base_link" } else { "robot.tip_link" };
+                return Err(err(missing, "`urdf` needs both `base_link` and `tip_link`".into()));
+            };
+            let path = obstacle_base_dir(src).join(file);
+            let chain = crate::robot::urdf::load_chain(&path, base_link, tip_link)
+                .map_err(|e| err("robot.urdf", e.to_string()))?;
+            let (robot, dh) = crate::robot::urdf::robot_from_urdf(&chain, URDF_LINK_RADIUS, PAPER_WEIGHTS)
+                .map_err(|e| err("robot.urdf", e.to_string()))?;
+            dh_base = dh.base;
+            dh_flange = dh.flange;
+            urdf_velocity = chain.max_velocities();
+            urdf_source = Some(UrdfSource {
+                file: file.clone(),
+                base_link: base_link.clone(),
+                tip_link: tip_link.clone(),
+                chain,
+                dh_base,
+                dh_flange,
+            });
+            robot
+        }
+        (None, None, None) => paper_6dof(),
+    };
+    // (A preset keeps its own name, as before §8.4; a URDF arm takes the scene's.)
+    if let Some(n) = &rr.name {
+        if rr.urdf.is_some() {
+            robot = robot.with_name(n.clone());
+        }
+    }
+    if rr.min_deg.is_some() || rr.max_deg.is_some() || rr.offset_deg.is_some() {
+        let mut j = *robot.joints();
+        for (key, vals) in [("robot.min_deg", rr.min_deg), ("robot.max_deg", rr.max_deg), ("robot.offset_deg", rr.offset_deg)] {
+            let Some(v) = vals else { continue };
+            finite_all(src, key, &v)?;
+            for i in 0..6 {
+                let r = v[i].to_radians();
+                match key {
+                    "robot.min_deg" => j[i].min = r,
+                    "robot.max_deg" => j[i].max = r,
+                    _ => j[i].offset = r,
+                }
+            }
+        }
+        let key = if rr.min_deg.is_some() { "robot.min_deg" } else if rr.max_deg.is_some() { "robot.max_deg" } else { "robot.offset_deg" };
+        robot = robot.with_joints(j).map_err(|e| err(key, e.to_string()))?;
+    }
+    if let Some(r) = rr.link_radius {
+        finite(src, "robot.link_radius", r)?;
+        robot = robot.with_link_radius(r).map_err(|e| err("robot.link_radius", e.to_string()))?;
+    }
+    if let Some(r) = rr.link_radii {
+        finite_all(src, "robot.link_radii", &r)?;
+        robot = robot.with_link_radii(r).map_err(|e| err("robot.link_radii", e.to_string()))?;
+    }
+    if let Some(w) = rr.weights {
+        finite_all(src, "robot.weights", &w)?;
+        robot = robot.with_weights(w).map_err(|e| err("robot.weights", e.to_string()))?;
+    }
+    let base = match &rr.base {
+        Some(b) => b.pose(src, "robot.base")?,
+        None => Isometry3::identity(),
+    };
+    let tool = match &rr.tool {
+        Some(t) => t.pose(src, "robot.tool")?,
+        None => Isometry3::identity(),
+    };
+    let world_base = if dh_base == Isometry3::identity() { base } else { base * dh_base };
+    if world_base != Isometry3::identity() {
+        robot = robot.with_base(world_base).map_err(|e| err("robot.base", e.to_string()))?;
+    }
+    // A preset's own tool (none of the bundled ones has one) comes before the flange conversion.
+    let full_tool = robot.tool() * dh_flange * tool;
+    if full_tool != *robot.tool() {
+        robot = robot.with_tool(full_tool).map_err(|e| err("robot.tool", e.to_string()))?;
+    }
+    if let Some(r) = rr.tool_radius {
+        finite(src, "robot.tool_radius", r)?;
+    }
+    let caps = rr.tool_capsules.clone().unwrap_or_default();
+    for (i, c) in caps.iter().enumerate() {
+        finite_all(src, &format!("robot.tool_capsules[{i}].a"), &c.a)?;
+        finite_all(src, &format!("robot.tool_capsules[{i}].b"), &c.b)?;
+        finite(src, &format!("robot.tool_capsules[{i}].radius"), c.radius)?;
+    }
+    if rr.tool_radius.is_some() || !caps.is_empty() {
+        let key = if caps.is_empty() { "robot.tool_radius" } else { "robot.tool_capsules" };
+        robot = robot.with_tool_geometry(rr.tool_radius.unwrap_or(0.0), caps).map_err(|e| err(key, e.to_string()))?;
+    }
+    let mut velocity = urdf_velocity;
+    if let Some(v) = rr.max_velocity_deg_s {
+        finite_all(src, "robot.max_velocity_deg_s", &v)?;
+        velocity = v.map(|x| Some(x.to_radians()));
+    }
+    let mut acceleration = [None; 6];
+    if let Some(a) = rr.max_acceleration_deg_s2 {
+        finite_all(src, "robot.max_acceleration_deg_s2", &a)?;
+        acceleration = a.map(|x| Some(x.to_radians()));
+    }
+    if velocity.iter().chain(&acceleration).any(Option::is_some) {
+        let key = if rr.max_acceleration_deg_s2.is_some() { "robot.max_acceleration_deg_s2" } else { "robot.max_velocity_deg_s" };
+        robot = robot.with_dynamic_limits(velocity, acceleration).map_err(|e| err(key, e.to_string()))?;
+    }
+    if let Some(s) = urdf_source {
+        robot = robot.with_urdf_source(s);
+    }
+    Ok(robot)
+}
+
+/// Capsule radius of a URDF-loaded arm unless the scene gives `link_radius`/`link_radii`, metres (the
+/// bundled industrial presets' value).
+pub const URDF_LINK_RADIUS: f64 = 0.06;
 
 /// Each obstacle's values ([`crate::collision::Shape::check`]). Obstacles loaded from a file were
 /// checked entry by entry, with the file's index; this catches ones set in code (expanded-list index).

@@ -104,6 +104,38 @@ impl DhJoint {
     }
 }
 
+/// Most extra tool capsules a robot carries (`[robot] tool_capsules`, SPEC §8.4).
+pub const MAX_TOOL_CAPSULES: usize = 8;
+
+/// A capsule of the tool (gripper finger, camera), in the tool frame (relative to the TCP), metres.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ToolCapsule {
+    /// One end of the centre segment, tool frame, metres.
+    pub a: [f64; 3],
+    /// The other end, tool frame, metres (equal to `a` for a ball).
+    pub b: [f64; 3],
+    /// Radius, metres.
+    pub radius: f64,
+}
+
+/// Where a URDF-loaded robot came from (SPEC §8.4), recorded so a plan stays checkable on its own.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UrdfSource {
+    /// The URDF file as the scene names it.
+    pub file: String,
+    /// The chain's first link.
+    pub base_link: String,
+    /// The chain's last link.
+    pub tip_link: String,
+    /// The loaded chain (joint origins and axes, in the URDF's frames).
+    pub chain: urdf::UrdfChain,
+    /// Pose of DH frame 0 in `base_link` (the conversion's `base`).
+    pub dh_base: Isometry3<f64>,
+    /// Pose of `tip_link` in DH frame 6 (the conversion's `flange`).
+    pub dh_flange: Isometry3<f64>,
+}
+
 /// A 6R arm.
 #[derive(Clone, Debug)]
 pub struct Robot {
@@ -112,6 +144,23 @@ pub struct Robot {
     link_radii: [f64; 6],
     weights: [f64; 6],
     tool: Isometry3<f64>,
+    /// World pose of frame 0 (SPEC §8.4 `base`); identity unless set.
+    base: Isometry3<f64>,
+    /// `base == identity`: FK, frames and IK then skip the products, so the paper scenes stay
+    /// bit-identical.
+    base_is_identity: bool,
+    /// Rotation matrix of `base` (the start of [`Robot::chain`]'s recursion).
+    base_rot: nalgebra::Matrix3<f64>,
+    /// Radius of the capsule O6 -> TCP, metres (0: none).
+    tool_radius: f64,
+    /// Extra tool capsules (tool frame).
+    tool_capsules: Vec<ToolCapsule>,
+    /// Per-joint velocity limits, rad/s (`None`: not given); for the timing feature.
+    max_velocity: [Option<f64>; 6],
+    /// Per-joint acceleration limits, rad/s² (`None`: not given).
+    max_acceleration: [Option<f64>; 6],
+    /// The URDF this arm was loaded from, if any.
+    urdf: Option<std::sync::Arc<UrdfSource>>,
     family: IkFamily,
     /// Trigonometry and closed-form constants derived from `joints` (kinematics only).
     kin: KinCache,
@@ -147,6 +196,14 @@ impl Robot {
             link_radii: [link_radius; 6],
             weights,
             tool: Isometry3::identity(),
+            base: Isometry3::identity(),
+            base_is_identity: true,
+            base_rot: nalgebra::Matrix3::identity(),
+            tool_radius: 0.0,
+            tool_capsules: Vec::new(),
+            max_velocity: [None; 6],
+            max_acceleration: [None; 6],
+            urdf: None,
             family,
             kin: KinCache::new(&joints, family),
         })
@@ -187,6 +244,83 @@ impl Robot {
         Ok(self)
     }
 
+    /// The same arm mounted at `base`: the world pose of frame 0 (SPEC §8.4). FK, frames, the
+    /// Jacobian, IK and the capsules are then in the world frame.
+    pub fn with_base(mut self, base: Isometry3<f64>) -> Result<Self> {
+        let q = base.rotation.quaternion();
+        let vals = [base.translation.x, base.translation.y, base.translation.z, q.w, q.i, q.j, q.k];
+        if vals.iter().any(|v| !v.is_finite()) {
+            return Err(RppError::InvalidInput(format!("base transform must be finite, got {base}")));
+        }
+        self.base = base;
+        self.base_is_identity = base == Isometry3::identity();
+        self.base_rot = base.rotation.to_rotation_matrix().into_inner();
+        Ok(self)
+    }
+
+    /// The same arm with tool geometry (SPEC §8.4): a capsule of `tool_radius` (m, 0 for none) from
+    /// O6 to the TCP, and `capsules` in the tool frame (at most [`MAX_TOOL_CAPSULES`]).
+    pub fn with_tool_geometry(mut self, tool_radius: f64, capsules: Vec<ToolCapsule>) -> Result<Self> {
+        if !(tool_radius.is_finite() && tool_radius >= 0.0) {
+            return Err(RppError::InvalidInput(format!("tool_radius must be finite and >= 0, got {tool_radius}")));
+        }
+        if capsules.len() > MAX_TOOL_CAPSULES {
+            return Err(RppError::InvalidInput(format!(
+                "at most {MAX_TOOL_CAPSULES} tool capsules, got {}",
+                capsules.len()
+            )));
+        }
+        for (i, c) in capsules.iter().enumerate() {
+            if c.a.iter().chain(&c.b).any(|v| !v.is_finite()) {
+                return Err(RppError::InvalidInput(format!("tool capsule {i}: a and b must be finite")));
+            }
+            if !(c.radius.is_finite() && c.radius > 0.0) {
+                return Err(RppError::InvalidInput(format!(
+                    "tool capsule {i}: radius must be finite and > 0, got {}",
+                    c.radius
+                )));
+            }
+        }
+        self.tool_radius = tool_radius;
+        self.tool_capsules = capsules;
+        Ok(self)
+    }
+
+    /// The same arm with per-joint velocity limits (rad/s) and acceleration limits (rad/s²), stored
+    /// for the timing feature; `None` where not given. Each given value must be finite and > 0.
+    pub fn with_dynamic_limits(mut self, velocity: [Option<f64>; 6], acceleration: [Option<f64>; 6]) -> Result<Self> {
+        for (what, v) in [("velocity", &velocity), ("acceleration", &acceleration)] {
+            if let Some((i, x)) = v.iter().enumerate().find_map(|(i, x)| x.filter(|x| !(x.is_finite() && *x > 0.0)).map(|x| (i, x))) {
+                return Err(RppError::InvalidInput(format!("joint {}: max {what} must be finite and > 0, got {x}", i + 1)));
+            }
+        }
+        self.max_velocity = velocity;
+        self.max_acceleration = acceleration;
+        Ok(self)
+    }
+
+    /// The same arm with another DH table (limits, offsets), the IK family detected again; radii,
+    /// weights, base, tool and everything else kept.
+    pub fn with_joints(mut self, joints: [DhJoint; 6]) -> Result<Self> {
+        let fresh = Robot::new(self.name.clone(), joints, 0.0, self.weights)?;
+        self.joints = fresh.joints;
+        self.family = fresh.family;
+        self.kin = fresh.kin;
+        Ok(self)
+    }
+
+    /// The same arm, recorded as loaded from a URDF (for the plan JSON).
+    pub fn with_urdf_source(mut self, source: UrdfSource) -> Self {
+        self.urdf = Some(std::sync::Arc::new(source));
+        self
+    }
+
+    /// The same arm with another name.
+    pub fn with_name(mut self, name: impl Into<String>) -> Self {
+        self.name = name.into();
+        self
+    }
+
     /// The same arm with other eq. 11 weights.
     pub fn with_weights(mut self, w: [f64; 6]) -> Result<Self> {
         if w.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
@@ -219,6 +353,54 @@ impl Robot {
     /// The fixed transform after frame 6 (identity unless set).
     pub fn tool(&self) -> &Isometry3<f64> {
         &self.tool
+    }
+    /// The world pose of frame 0 (identity unless set).
+    pub fn base(&self) -> &Isometry3<f64> {
+        &self.base
+    }
+    /// Whether the base is the identity (frame 0 = world).
+    pub(crate) fn base_is_identity(&self) -> bool {
+        self.base_is_identity
+    }
+    /// Rotation matrix of the base.
+    pub(crate) fn base_rot(&self) -> &nalgebra::Matrix3<f64> {
+        &self.base_rot
+    }
+    /// Radius of the O6 -> TCP capsule, metres (0: none).
+    pub fn tool_radius(&self) -> f64 {
+        self.tool_radius
+    }
+    /// Extra tool capsules, tool frame.
+    pub fn tool_capsules(&self) -> &[ToolCapsule] {
+        &self.tool_capsules
+    }
+    /// Per-joint velocity limits, rad/s (`None` where not given).
+    pub fn max_velocity(&self) -> &[Option<f64>; 6] {
+        &self.max_velocity
+    }
+    /// Per-joint acceleration limits, rad/s² (`None` where not given).
+    pub fn max_acceleration(&self) -> &[Option<f64>; 6] {
+        &self.max_acceleration
+    }
+    /// The URDF this arm was loaded from, if any.
+    pub fn urdf_source(&self) -> Option<&UrdfSource> {
+        self.urdf.as_deref()
+    }
+    /// `L = Σ (|a_i| + |d_i|)` of the DH table (tool excluded), metres: the arm's size in the
+    /// default `singularity_eps` of SPEC §8.4.
+    pub fn chain_length(&self) -> f64 {
+        self.joints.iter().map(|j| j.a.abs() + j.d.abs()).sum()
+    }
+    /// The default `singularity_eps` of SPEC §8.4, m³: `1e-3 · (L / L_paper)³` with `L` the
+    /// [`Robot::chain_length`] (1e-3 exactly for the paper arm).
+    pub fn default_singularity_eps(&self) -> f64 {
+        let l_paper = presets::paper_6dof().chain_length();
+        let l = self.chain_length();
+        if l == l_paper {
+            1e-3
+        } else {
+            1e-3 * (l / l_paper).powi(3)
+        }
     }
     /// The IK family detected from the DH table.
     pub fn family(&self) -> IkFamily {

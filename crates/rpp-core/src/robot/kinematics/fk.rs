@@ -85,6 +85,10 @@ pub(crate) struct Chain {
     pub(crate) pts: [Vector3<f64>; 8],
     /// `z1..z6`: the joint axes (`z[i]` is joint i+1's).
     pub(crate) z: [Vector3<f64>; 6],
+    /// `x6`, `y6` of the flange (with `z[5]` its rotation), computed only when the robot carries
+    /// tool geometry (`tool_radius`, `tool_capsules`); zero otherwise.
+    pub(crate) x6: Vector3<f64>,
+    pub(crate) y6: Vector3<f64>,
 }
 
 /// `(sin x, cos x)` within about 1 ulp, several times faster than `f64::sin_cos` (two libm calls),
@@ -148,9 +152,12 @@ impl Robot {
         }
         let mut pts = [Vector3::zeros(); 8];
         let mut zs = [Vector3::zeros(); 6];
-        // Columns x, y, z of the rotation of frame i (frame 0 = world) and its origin.
-        let (mut x, mut y, mut z) = (Vector3::x(), Vector3::y(), Vector3::z());
-        let mut p = Vector3::zeros();
+        // Columns x, y, z of the rotation of frame i and its origin, from frame 0 = the base (for the
+        // identity base these are exactly the unit vectors and zero, so the paper scenes are unchanged).
+        let b = self.base_rot();
+        let (mut x, mut y, mut z) =
+            (b.column(0).into_owned(), b.column(1).into_owned(), b.column(2).into_owned());
+        let mut p = self.base().translation.vector;
         for i in 0..6 {
             let l = &links[i];
             // T(i -> i+1) = RotX(alpha) TransX(a) RotZ(theta) TransZ(d): first along x_i by a (this point
@@ -173,15 +180,30 @@ impl Robot {
                 y = u * c - x * s;
                 x = x_next;
                 z = z_next;
+            } else if self.has_tool_geometry() {
+                let (s, c) = fast_sin_cos(q[5] + l.offset);
+                let x6 = x * c + u * s;
+                let y6 = u * c - x * s;
+                return Chain { pts, z: zs, x6, y6 };
             }
         }
-        Chain { pts, z: zs }
+        Chain { pts, z: zs, x6: Vector3::zeros(), y6: Vector3::zeros() }
     }
 
-    /// Frames 0..=6 in the world (frame 0 = base = world). Frame 6 is the flange, before the tool.
+    /// Whether the robot carries tool capsules beyond the arm (`tool_radius` > 0 or `tool_capsules`).
+    #[inline(always)]
+    pub(crate) fn has_tool_geometry(&self) -> bool {
+        self.tool_radius() > 0.0 || !self.tool_capsules().is_empty()
+    }
+
+    /// Frames 0..=6 in the world (frame 0 = the base, [`Robot::base`]). Frame 6 is the flange, before
+    /// the tool.
     pub fn frames(&self, q: &[f64; 6]) -> [Isometry3<f64>; 7] {
         let links = &self.kin().links;
         let mut out = [Isometry3::identity(); 7];
+        if !self.base_is_identity() {
+            out[0] = *self.base();
+        }
         for i in 0..6 {
             let (r, t) = link_fast(&links[i], q[i]);
             let prev = out[i];
@@ -193,7 +215,7 @@ impl Robot {
         out
     }
 
-    /// End-effector pose: frame 6 followed by the tool transform.
+    /// End-effector (TCP) pose in the world: base, frame 6, then the tool transform.
     pub fn fk(&self, q: &[f64; 6]) -> Isometry3<f64> {
         let links = &self.kin().links;
         let mut rot = UnitQuaternion::identity();
@@ -203,7 +225,10 @@ impl Robot {
             pos += rot * t;
             rot *= r;
         }
-        let flange = Isometry3::from_parts(Translation3::from(pos), rot);
+        let mut flange = Isometry3::from_parts(Translation3::from(pos), rot);
+        if !self.base_is_identity() {
+            flange = self.base() * flange;
+        }
         if *self.tool() == Isometry3::identity() {
             flange
         } else {

@@ -428,7 +428,7 @@ impl IkGeom {
 }
 
 impl Robot {
-    /// Every closed-form solution of `pose` (end-effector pose, tool included), each joint wrapped to
+    /// Every closed-form solution of `pose` (TCP pose in the world: base and tool included), each joint wrapped to
     /// (-π, π], joint limits NOT applied, in a stable branch order. Out of reach: empty, never NaN.
     ///
     /// Branch order, singular flag and free angles: see the [module docs](self).
@@ -444,6 +444,9 @@ impl Robot {
         // Flange pose, in the frame joint 1 rotates in: T' = RotZ(θ1') T16 (module docs).
         // (Identity pre-transform and tool are the common case: skip the products.)
         let mut t = *pose;
+        if !self.base_is_identity() {
+            t = self.base().inverse() * t;
+        }
         if !g.pre_is_identity {
             t = g.pre_inv * t;
         }
