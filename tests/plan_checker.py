@@ -97,15 +97,25 @@ def dh_table(robot: dict) -> np.ndarray:
     )
 
 
-def fk_frames(dh: np.ndarray, q_deg: np.ndarray) -> np.ndarray:
-    """Frames T_0..T_6 (world) for each configuration: shape (N, 7, 4, 4).
+def frame_matrix(frame) -> np.ndarray:
+    """4x4 transform of a plan's `{position, rpy_deg}` block (SPEC §8.4); identity when absent."""
+    t = np.eye(4)
+    if frame:
+        t[:3, :3] = rpy_matrix(_vec(frame.get("rpy_deg", [0, 0, 0]), 3))
+        t[:3, 3] = _vec(frame.get("position", [0, 0, 0]), 3)
+    return t
+
+
+def fk_frames(dh: np.ndarray, q_deg: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+    """Frames T_0..T_6 (world) for each configuration: shape (N, 7, 4, 4); T_0 is `base` (the world
+    pose of frame 0, SPEC §8.4; identity by default).
 
     SPEC §2: `T(i-1 -> i) = RotX(alpha[i-1]) TransX(a[i-1]) RotZ(theta[i] + offset[i]) TransZ(d[i])`.
     """
     q = np.radians(np.atleast_2d(np.asarray(q_deg, dtype=float)))
     n = q.shape[0]
     frames = np.zeros((n, 7, 4, 4))
-    t = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
+    t = np.broadcast_to(np.eye(4) if base is None else base, (n, 4, 4)).copy()
     frames[:, 0] = t
     for i in range(6):
         alpha, a, d, off = dh[i]
@@ -153,6 +163,25 @@ def segment_points(frames: np.ndarray, dh: np.ndarray, model: str, k: float):
         if np.all(np.linalg.norm(b - a, axis=1) < 1e-12):
             continue  # zero-length pieces are dropped (SPEC §4)
         out.append((a, a + k * (b - a), link, f"{pa[0]}{pa[1]}->{pb[0]}{pb[1]}"))
+    return out
+
+
+def tool_segments(frames: np.ndarray, robot: dict, k: float):
+    """The tool's capsules (SPEC §8.4) as (a, b, link 6, label, radius): O6 -> TCP with
+    `tool_radius`, then each `tool_capsules` entry (tool frame) mapped through frame 6 and the tool;
+    the safety factor applied about `a` as for the arm."""
+    out = []
+    f6 = frames[:, 6]
+    tool = frame_matrix(robot.get("tool"))
+    tcp = f6 @ tool
+    r = robot.get("tool_radius")
+    if r:
+        a = f6[:, :3, 3]
+        out.append((a, a + k * (tcp[:, :3, 3] - a), 6, "O6->TCP", float(r)))
+    for i, c in enumerate(robot.get("tool_capsules") or []):
+        a = tcp[:, :3, :3] @ _vec(c["a"], 3) + tcp[:, :3, 3]
+        b = tcp[:, :3, :3] @ _vec(c["b"], 3) + tcp[:, :3, 3]
+        out.append((a, a + k * (b - a), 6, f"tool[{i}]", float(c["radius"])))
     return out
 
 
@@ -292,8 +321,8 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     if dh.shape != (6, 4):
         rep.add("schema", f"robot.dh has shape {dh.shape}, expected 6 rows")
         return
-    if robot.get("tool") not in (None, {}):
-        rep.add("schema", "robot.tool is present: this checker does not model tool transforms")
+    base = frame_matrix(robot.get("base"))
+    tool = frame_matrix(robot.get("tool"))
     qmin = np.array([r["min_deg"] for r in robot["dh"]], dtype=float)
     qmax = np.array([r["max_deg"] for r in robot["dh"]], dtype=float)
     radii = _vec(robot.get("link_radii") or [robot["link_radius"]] * 6, 6)
@@ -331,9 +360,10 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     _, first_idx = np.unique(np.round(npos / step).astype(np.int64), axis=0, return_index=True)
     if len(first_idx) != len(nodes):
         rep.add("nodes", "the path visits a lattice point twice")
-    frames_n = fk_frames(dh, nq)
-    fk_p = frames_n[:, 6, :3, 3]
-    fk_r = frames_n[:, 6, :3, :3]
+    frames_n = fk_frames(dh, nq, base)
+    tcp_n = frames_n[:, 6] @ tool
+    fk_p = tcp_n[:, :3, 3]
+    fk_r = tcp_n[:, :3, :3]
     rpy_r = rpy_matrix(nrpy)
     for t in range(len(nodes)):
         e = float(np.linalg.norm(fk_p[t] - npos[t]))
@@ -394,15 +424,15 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     for i in bad:
         rep.add("limits", f"sample {i} (segment {seg[i]}): joints {tq[i].tolist()} outside [{qmin.tolist()}, {qmax.tolist()}]")
 
-    frames = fk_frames(dh, tq)
+    frames = fk_frames(dh, tq, base)
     det = jacobian_det(frames)
     for i in np.nonzero(np.abs(det) <= eps)[0]:
         rep.add("singular", f"sample {i} (segment {seg[i]}): |det J| = {abs(det[i]):.6g} <= {eps}, joints {tq[i].tolist()}")
 
-    segs = segment_points(frames, dh, model, k)
+    segs = segment_points(frames, dh, model, k) + tool_segments(frames, robot, k)
     for j, ob in enumerate(obstacles):
-        for a, b, link, label in segs:
-            r = radii[link - 1]
+        for a, b, link, label, *own_r in segs:
+            r = own_r[0] if own_r else radii[link - 1]
             if ob["kind"] == "sphere":
                 dist = point_segment_distance(_vec(ob["center"], 3)[None, :], a, b)
                 lim = r + ob["radius"]
@@ -420,10 +450,11 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
                 )
 
     if dense > 0:
-        _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep)
+        _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, robot)
 
-    ee_p = frames[:, 6, :3, 3]
-    ee_r = frames[:, 6, :3, :3]
+    ee = frames[:, 6] @ tool
+    ee_p = ee[:, :3, 3]
+    ee_r = ee[:, :3, :3]
     if interp == "cartesian":
         ms = float(planner["motion_step_m"]) + STEP_TOL
         for kseg in range(len(nodes) - 1):
@@ -494,12 +525,14 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
         rep.add("metrics", f"{len(nodes) - 1} moves is fewer than min_steps {ms_}")
 
 
-def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep):
+def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, robot=None):
     """Collision and singularity at `dense` joint-linear points inside each sample interval."""
+    robot = robot or {}
+    base = frame_matrix(robot.get("base"))
     same = np.nonzero(seg[1:] == seg[:-1])[0]
     if len(same) == 0:
         return
-    det_s = jacobian_det(fk_frames(dh, tq))
+    det_s = jacobian_det(fk_frames(dh, tq, base))
     for i in same[np.sign(det_s[same]) != np.sign(det_s[same + 1])]:
         rep.add(
             "between_samples",
@@ -509,13 +542,14 @@ def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep):
     f = np.linspace(0.0, 1.0, dense + 2)[1:-1]
     q = (tq[same, None, :] * (1 - f)[None, :, None] + tq[same + 1, None, :] * f[None, :, None]).reshape(-1, 6)
     owner = np.repeat(same, dense)
-    frames = fk_frames(dh, q)
+    frames = fk_frames(dh, q, base)
     det = np.abs(jacobian_det(frames))
     for i in np.unique(owner[det <= eps]):
         rep.add("between_samples", f"singular between samples {i} and {i + 1} (segment {seg[i]})")
+    segs = segment_points(frames, dh, model, k) + tool_segments(frames, robot, k)
     for j, ob in enumerate(obstacles):
-        for a, b, link, label in segment_points(frames, dh, model, k):
-            r = radii[link - 1]
+        for a, b, link, label, *own_r in segs:
+            r = own_r[0] if own_r else radii[link - 1]
             if ob["kind"] == "sphere":
                 dist, lim = point_segment_distance(_vec(ob["center"], 3)[None, :], a, b), r + ob["radius"]
             elif ob["kind"] == "box":
@@ -533,9 +567,10 @@ def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep):
                 )
 
 
-def _jacobian(frames: np.ndarray) -> np.ndarray:
-    """Geometric Jacobian (world frame, at the frame-6 origin), shape (N, 6, 6), columns per joint."""
-    p = frames[:, 6, :3, 3]
+def _jacobian(frames: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
+    """Geometric Jacobian (world frame, at points `p`, default the frame-6 origin), shape (N, 6, 6),
+    columns per joint."""
+    p = frames[:, 6, :3, 3] if p is None else p
     z = frames[:, 1:7, :3, 2]
     o = frames[:, 1:7, :3, 3]
     return np.concatenate([np.cross(z, p[:, None, :] - o), z], axis=2).transpose(0, 2, 1)
@@ -560,20 +595,24 @@ def find_valid_configuration(doc: dict, position, rpy_deg, seeds: int = 400, rng
     qmin = np.array([r["min_deg"] for r in robot["dh"]], dtype=float)
     qmax = np.array([r["max_deg"] for r in robot["dh"]], dtype=float)
     radii = _vec(robot.get("link_radii") or [robot["link_radius"]] * 6, 6)
+    base = frame_matrix(robot.get("base"))
+    tool = frame_matrix(robot.get("tool"))
     goal_p = _vec(position, 3)
     goal_r = rpy_matrix(_vec(rpy_deg, 3))
     rng = np.random.default_rng(rng_seed)
     q = np.radians(rng.uniform(np.maximum(qmin, -180), np.minimum(qmax, 180), (seeds, 6)))
     for it in range(300):
-        f = fk_frames(dh, np.degrees(q))
-        e = np.concatenate([goal_p - f[:, 6, :3, 3], _rot_log(goal_r @ np.transpose(f[:, 6, :3, :3], (0, 2, 1)))], 1)
-        j = _jacobian(f)
+        f = fk_frames(dh, np.degrees(q), base)
+        ee = f[:, 6] @ tool
+        e = np.concatenate([goal_p - ee[:, :3, 3], _rot_log(goal_r @ np.transpose(ee[:, :3, :3], (0, 2, 1)))], 1)
+        j = _jacobian(f, ee[:, :3, 3])
         lam2 = 1e-4 if it < 250 else 1e-10
         dq = np.einsum("nji,nj->ni", j, np.linalg.solve(j @ j.transpose(0, 2, 1) + lam2 * np.eye(6), e[:, :, None])[:, :, 0])
         n = np.linalg.norm(dq, axis=1, keepdims=True)
         q = q + dq * np.minimum(1.0, 0.5 / np.maximum(n, 1e-300))
-    f = fk_frames(dh, np.degrees(q))
-    ok = (np.linalg.norm(f[:, 6, :3, 3] - goal_p, axis=1) < 1e-9) & (rotation_angle(f[:, 6, :3, :3], goal_r) < 1e-9)
+    f = fk_frames(dh, np.degrees(q), base)
+    ee = f[:, 6] @ tool
+    ok = (np.linalg.norm(ee[:, :3, 3] - goal_p, axis=1) < 1e-9) & (rotation_angle(ee[:, :3, :3], goal_r) < 1e-9)
     qd = np.degrees(q)
     # the 2π-equivalent nearest the middle of each joint's range
     mid = (qmin + qmax) / 2.0
@@ -581,12 +620,14 @@ def find_valid_configuration(doc: dict, position, rpy_deg, seeds: int = 400, rng
     ok &= np.all((qd >= qmin) & (qd <= qmax), axis=1)
     ok &= np.abs(jacobian_det(f)) > float(robot["singularity_eps"])
     for ob in doc.get("obstacles", []):
-        for a, b, link, _ in segment_points(f, dh, robot.get("collision_model", "full"), float(robot.get("safety_factor", 1.0))):
+        kf = float(robot.get("safety_factor", 1.0))
+        for a, b, link, _, *own_r in segment_points(f, dh, robot.get("collision_model", "full"), kf) + tool_segments(f, robot, kf):
+            r = own_r[0] if own_r else radii[link - 1]
             if ob["kind"] == "sphere":
-                ok &= point_segment_distance(_vec(ob["center"], 3)[None, :], a, b) > radii[link - 1] + ob["radius"]
+                ok &= point_segment_distance(_vec(ob["center"], 3)[None, :], a, b) > r + ob["radius"]
             elif ob["kind"] == "box":
                 c, h = _vec(ob["center"], 3), _vec(ob["half_extents"], 3)
-                ok &= segment_box_distance(a, b, c - h, c + h) > radii[link - 1]
+                ok &= segment_box_distance(a, b, c - h, c + h) > r
     hits = np.nonzero(ok)[0]
     return qd[hits[0]] if len(hits) else None
 

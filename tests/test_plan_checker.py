@@ -110,6 +110,8 @@ def toml_value(v) -> str:
         return json.dumps(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + " }"
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 
@@ -298,8 +300,58 @@ def custom_scenes() -> list[dict]:
     return out
 
 
+def mounted_scenes() -> list[dict]:
+    """SPEC §8.4: the ur5 preset on a pedestal (base off the origin, turned) with a gripper (tool
+    offset and turned, tool_radius, two finger capsules). Not pinned by the regression guard (new
+    robot keys); planned and checked with base and tool applied by the checker."""
+    out = []
+    for j in range(3):
+        rng = random.Random(9500 + j)
+        base = [0.2 * j, -0.1 * j, 0.4]
+        lo = [base[0] - 0.7, base[1] - 0.7, 0.0]
+
+        def point():
+            while True:
+                p = [round(lo[0] + 0.1 * rng.randrange(15), 10), round(lo[1] + 0.1 * rng.randrange(15), 10),
+                     round(0.1 * rng.randrange(3, 10), 10)]
+                r = math.dist(p, base)
+                if 0.35 < r < 0.75 and max(abs(p[0] - base[0]), abs(p[1] - base[1])) > 0.2:
+                    return p
+
+        start = point()
+        target = point()
+        while target == start:
+            target = point()
+        out.append(
+            {
+                "name": f"ur5-pedestal{j}",
+                "seed": 2,
+                "robot": {
+                    "preset": "ur5",
+                    "link_radius": 0.05,
+                    "base": {"position": base, "rpy_deg": [0.0, 0.0, 30.0 * j]},
+                    "tool": {"position": [0.0, 0.02 * j, 0.12], "rpy_deg": [0.0, 0.0, 15.0 * j]},
+                    "tool_radius": 0.025,
+                    "tool_capsules": [
+                        {"a": [0.0, 0.03, -0.04], "b": [0.0, 0.03, 0.0], "radius": 0.01},
+                        {"a": [0.0, -0.03, -0.04], "b": [0.0, -0.03, 0.0], "radius": 0.01},
+                    ],
+                },
+                "workspace": {"step": 0.1, "min": lo, "max": [lo[0] + 1.4, lo[1] + 1.4, 1.0]},
+                "start": {"position": start},
+                "target": {"position": target, "rpy_deg": [180.0, 0.0, 45.0 * j]},
+                "obstacles": [
+                    {"kind": "box", "center": [base[0], base[1], 0.175], "half_extents": [0.12, 0.12, 0.175]},
+                ],
+                "planner": {"search": "astar", "posture_step_deg": 45.0},
+            }
+        )
+    return out
+
+
 N_GENERATED = 40
 CUSTOM = custom_scenes()
+MOUNTED = mounted_scenes()
 
 
 # ------------------------------------------------------------------------------------ CLI × checker
@@ -328,6 +380,23 @@ def test_custom_robot_plans_pass_the_checker(rpp_bin, tmp_path, scene):
     path.write_text(scene_toml(scene))
     rc, doc, err, _ = run_plan(rpp_bin, path, tmp_path / "plan.json")
     assert_plan_valid(rc, doc, err, path)
+
+
+@pytest.mark.parametrize("scene", MOUNTED, ids=[s["name"] for s in MOUNTED])
+def test_mounted_robot_plans_pass_the_checker(rpp_bin, tmp_path, scene):
+    path = tmp_path / f"{scene['name']}.toml"
+    path.write_text(scene_toml(scene))
+    rc, doc, err, _ = run_plan(rpp_bin, path, tmp_path / "plan.json")
+    assert rc == 0, f"{scene['name']}: exit {rc}: {err}"
+    assert_plan_valid(rc, doc, err, path)
+    assert "base" in doc["robot"] and "tool" in doc["robot"] and len(doc["robot"]["tool_capsules"]) == 2
+    # The checker really applies them: without the base (or the tool) the FK misses every node.
+    no_base = copy.deepcopy(doc)
+    del no_base["robot"]["base"]
+    assert "fk" in _kinds(pc.check_plan(no_base))
+    no_tool = copy.deepcopy(doc)
+    del no_tool["robot"]["tool"]
+    assert "fk" in _kinds(pc.check_plan(no_tool))
 
 
 def without_times(doc):

@@ -33,8 +33,9 @@ from test_plan_checker import (  # noqa: E402
 )
 
 DIGESTS = Path(__file__).resolve().parent / "data" / "plan_digests.json"
-#: Overrides that keep the paper's algorithm where a newer default differs (empty while none does).
-PINNED: list[str] = []
+#: Overrides that keep the paper's algorithm where a newer default differs: SPEC §8.4 scales the
+#: default `singularity_eps` with the arm (1e-3 stays for the paper arm; the ur5e/puma scenes move).
+PINNED: list[str] = ["--set", "planner.singularity_eps=0.001"]
 
 
 def cases() -> list[tuple[str, str | None, dict | None, list[str]]]:

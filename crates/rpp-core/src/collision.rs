@@ -744,7 +744,6 @@ impl CollisionWorld {
     }
 }
 
-
 /// One centre segment of a model: start point, end point, the link it envelops, its label.
 #[derive(Clone, Copy, Debug)]
 struct SegmentDef {
@@ -903,7 +902,8 @@ impl CollisionChecker {
             segment_inv_len2: [1.0; MAX_SEGMENTS],
             n_segments: 0,
             n_arm: 0,
-            tool_segments: [ToolSegment { a: Vector3::zeros(), d: Vector3::zeros() }; 1 + crate::robot::MAX_TOOL_CAPSULES],
+            tool_segments: [ToolSegment { a: Vector3::zeros(), d: Vector3::zeros() };
+                1 + crate::robot::MAX_TOOL_CAPSULES],
             robot,
             world,
             model,

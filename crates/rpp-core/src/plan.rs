@@ -72,7 +72,7 @@ impl FrameInfo {
     /// The transform's position and RPY.
     pub fn new(t: &nalgebra::Isometry3<f64>) -> Self {
         let a = crate::pose::pose_to_array_deg(t);
-        FrameInfo { position: [a[0], a[1], a[2]], rpy_deg: [a[3], a[4], a[5]] }
+        FrameInfo { position: [a[0], a[1], a[2]], rpy_deg: [clean(a[3]), clean(a[4]), clean(a[5])] }
     }
 }
 

@@ -607,7 +607,9 @@ fn raw_robot(src: &str, rr: RawRobot) -> Result<Robot> {
     }
     if rr.min_deg.is_some() || rr.max_deg.is_some() || rr.offset_deg.is_some() {
         let mut j = *robot.joints();
-        for (key, vals) in [("robot.min_deg", rr.min_deg), ("robot.max_deg", rr.max_deg), ("robot.offset_deg", rr.offset_deg)] {
+        for (key, vals) in
+            [("robot.min_deg", rr.min_deg), ("robot.max_deg", rr.max_deg), ("robot.offset_deg", rr.offset_deg)]
+        {
             let Some(v) = vals else { continue };
             finite_all(src, key, &v)?;
             for i in 0..6 {
@@ -619,7 +621,13 @@ fn raw_robot(src: &str, rr: RawRobot) -> Result<Robot> {
                 }
             }
         }
-        let key = if rr.min_deg.is_some() { "robot.min_deg" } else if rr.max_deg.is_some() { "robot.max_deg" } else { "robot.offset_deg" };
+        let key = if rr.min_deg.is_some() {
+            "robot.min_deg"
+        } else if rr.max_deg.is_some() {
+            "robot.max_deg"
+        } else {
+            "robot.offset_deg"
+        };
         robot = robot.with_joints(j).map_err(|e| err(key, e.to_string()))?;
     }
     if let Some(r) = rr.link_radius {
@@ -675,7 +683,11 @@ fn raw_robot(src: &str, rr: RawRobot) -> Result<Robot> {
         acceleration = a.map(|x| Some(x.to_radians()));
     }
     if velocity.iter().chain(&acceleration).any(Option::is_some) {
-        let key = if rr.max_acceleration_deg_s2.is_some() { "robot.max_acceleration_deg_s2" } else { "robot.max_velocity_deg_s" };
+        let key = if rr.max_acceleration_deg_s2.is_some() {
+            "robot.max_acceleration_deg_s2"
+        } else {
+            "robot.max_velocity_deg_s"
+        };
         robot = robot.with_dynamic_limits(velocity, acceleration).map_err(|e| err(key, e.to_string()))?;
     }
     if let Some(s) = urdf_source {

@@ -6,9 +6,9 @@
 use nalgebra::{Isometry3, Matrix3, Matrix4, Translation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
+use rpp_core::pose::wrap_angle;
 use rpp_core::robot::arms;
 use rpp_core::robot::kinematics::ik::IkFamily;
-use rpp_core::pose::wrap_angle;
 use rpp_core::robot::urdf::{load_chain, load_chain_str, robot_from_urdf, UrdfChain};
 use rpp_core::{Robot, RppError};
 use std::f64::consts::PI;

@@ -290,8 +290,13 @@ impl Robot {
     /// for the timing feature; `None` where not given. Each given value must be finite and > 0.
     pub fn with_dynamic_limits(mut self, velocity: [Option<f64>; 6], acceleration: [Option<f64>; 6]) -> Result<Self> {
         for (what, v) in [("velocity", &velocity), ("acceleration", &acceleration)] {
-            if let Some((i, x)) = v.iter().enumerate().find_map(|(i, x)| x.filter(|x| !(x.is_finite() && *x > 0.0)).map(|x| (i, x))) {
-                return Err(RppError::InvalidInput(format!("joint {}: max {what} must be finite and > 0, got {x}", i + 1)));
+            if let Some((i, x)) =
+                v.iter().enumerate().find_map(|(i, x)| x.filter(|x| !(x.is_finite() && *x > 0.0)).map(|x| (i, x)))
+            {
+                return Err(RppError::InvalidInput(format!(
+                    "joint {}: max {what} must be finite and > 0, got {x}",
+                    i + 1
+                )));
             }
         }
         self.max_velocity = velocity;

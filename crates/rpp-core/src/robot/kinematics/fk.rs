@@ -155,8 +155,7 @@ impl Robot {
         // Columns x, y, z of the rotation of frame i and its origin, from frame 0 = the base (for the
         // identity base these are exactly the unit vectors and zero, so the paper scenes are unchanged).
         let b = self.base_rot();
-        let (mut x, mut y, mut z) =
-            (b.column(0).into_owned(), b.column(1).into_owned(), b.column(2).into_owned());
+        let (mut x, mut y, mut z) = (b.column(0).into_owned(), b.column(1).into_owned(), b.column(2).into_owned());
         let mut p = self.base().translation.vector;
         for i in 0..6 {
             let l = &links[i];
