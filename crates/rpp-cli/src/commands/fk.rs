@@ -18,7 +18,10 @@ struct PoseDoc {
 
 /// Runs `rpp fk`.
 pub fn run(a: FkArgs) -> CliResult<ExitCode> {
-    let robot = Robot::preset(&a.robot)?;
+    let robot = match (&a.urdf, &a.base_link, &a.tip_link) {
+        (Some(file), Some(b), Some(t)) => rpp_core::robot::urdf::robot_from_urdf_tip(file, b, t)?,
+        _ => Robot::preset(&a.robot)?,
+    };
     let q = q_rad(&a.joints_deg);
     warn_limits(&robot, &q);
     let p = pose_to_array_deg(&robot.fk(&q)).map(clean);

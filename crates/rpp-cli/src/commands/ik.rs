@@ -9,7 +9,10 @@ use std::process::ExitCode;
 
 /// Runs `rpp ik`. No solution is "no result" (exit 1), the empty list still printed.
 pub fn run(a: IkArgs) -> CliResult<ExitCode> {
-    let robot = Robot::preset(&a.robot)?;
+    let robot = match (&a.urdf, &a.base_link, &a.tip_link) {
+        (Some(file), Some(b), Some(t)) => rpp_core::robot::urdf::robot_from_urdf_tip(file, b, t)?,
+        _ => Robot::preset(&a.robot)?,
+    };
     let sols = robot.ik(&pose_from_array_deg(a.pose));
     let degs: Vec<[f64; 6]> = sols.iter().map(|s| q_deg(&s.q)).collect();
     if a.json {

@@ -620,6 +620,28 @@ pub fn robot_from_urdf_file(
     Ok((robot, dh, chain))
 }
 
+/// The robot of the chain from `base_link` to `tip_link` of a URDF file with both conversion
+/// transforms applied (`with_base(dh.base)`, `with_tool(dh.flange)`): its FK is `tip_link`'s pose in
+/// `base_link`, with the URDF's joint values. What `rpp fk/ik --urdf` and Python's
+/// `Robot.from_urdf` use; `base` (world pose of `base_link`) and `tool` (`tip_link` -> TCP) are
+/// composed around it.
+pub fn robot_from_urdf_mounted(
+    path: impl AsRef<Path>,
+    base_link: &str,
+    tip_link: &str,
+    base: Isometry3<f64>,
+    tool: Isometry3<f64>,
+) -> Result<Robot> {
+    let weights = crate::robot::presets::PAPER_WEIGHTS;
+    let (robot, dh, _) = robot_from_urdf_file(path, base_link, tip_link, 0.06, weights)?;
+    robot.with_base(base * dh.base)?.with_tool(dh.flange * tool)
+}
+
+/// [`robot_from_urdf_mounted`] with no base or tool: FK gives `tip_link` in `base_link`.
+pub fn robot_from_urdf_tip(path: impl AsRef<Path>, base_link: &str, tip_link: &str) -> Result<Robot> {
+    robot_from_urdf_mounted(path, base_link, tip_link, Isometry3::identity(), Isometry3::identity())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
