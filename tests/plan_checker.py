@@ -52,7 +52,14 @@ PAPER_SEGMENTS = [
     (("O", 5), ("O", 6), 5),
 ]
 SEGMENT_LABELS = {f"{a[0]}{a[1]}->{b[0]}{b[1]}" for a, b, _ in FULL_SEGMENTS}
-REASON_RE = re.compile(r"^(no_ik|singular|jump|limits:j[1-6]|collision:(?P<seg>[^\s]+))$")
+REASON_RE = re.compile(r"^(no_ik|singular|jump|clearance|limits:j[1-6]|collision:(?P<seg>[^\s]+)|self:(?P<pair>[^\s]+))$")
+
+
+def _is_label_pair(pair: str) -> bool:
+    """SPEC §8.5 `self:A-B`: two segment labels joined by `-` (labels contain `->` themselves)."""
+    return any(
+        pair[:i] in SEGMENT_LABELS and pair[i + 1 :] in SEGMENT_LABELS for i, c in enumerate(pair) if c == "-"
+    )
 
 
 # --------------------------------------------------------------------------------------------- math
@@ -185,6 +192,13 @@ def tool_segments(frames: np.ndarray, robot: dict, k: float):
     return out
 
 
+def capsules(frames: np.ndarray, dh, model: str, k: float, robot: dict, radii) -> list:
+    """Every capsule of the envelope as (a, b, link, label, radius): the arm's segments with their
+    link radius, then the tool's (SPEC §8.4)."""
+    arm = [(a, b, link, label, float(radii[link - 1])) for a, b, link, label in segment_points(frames, dh, model, k)]
+    return arm + tool_segments(frames, robot, k)
+
+
 def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance from points p to segments a-b (rows broadcast)."""
     d = b - a
@@ -194,16 +208,29 @@ def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
     return np.linalg.norm(p - (a + t[..., None] * d), axis=-1)
 
 
-def segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Exact distance from segments a-b to the box [lo, hi].
+def quat_matrix(q_xyzw) -> np.ndarray:
+    """Rotation matrix of a unit quaternion given in ROS order (x, y, z, w)."""
+    x, y, z, w = (float(v) for v in q_xyzw)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def segment_convex_distance(a: np.ndarray, b: np.ndarray, point_distance) -> np.ndarray:
+    """Exact distance from segments a-b to a convex set given by its point distance.
 
     The distance from `a + t (b - a)` to a convex set is convex in t, so a golden-section search on
     [0, 1] converges to its minimum; 90 iterations shrink the bracket below 1e-18.
     """
 
     def f(t):
-        p = a + t[:, None] * (b - a)
-        return np.linalg.norm(p - np.clip(p, lo, hi), axis=1)
+        return point_distance(a + t[:, None] * (b - a))
 
     n = a.shape[0]
     lo_t, hi_t = np.zeros(n), np.ones(n)
@@ -215,6 +242,58 @@ def segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.nd
         hi_t = np.where(left, m2, hi_t)
         lo_t = np.where(left, lo_t, m1)
     return np.minimum.reduce([f(np.zeros(n)), f(np.ones(n)), f((lo_t + hi_t) / 2.0)])
+
+
+def segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Exact distance from segments a-b to the axis-aligned box [lo, hi]."""
+    return segment_convex_distance(a, b, lambda p: np.linalg.norm(p - np.clip(p, lo, hi), axis=1))
+
+
+def obstacle_point_distance(ob: dict):
+    """(distance from points (n, 3) to the obstacle's solid, extra radius): SPEC §8.3 shapes.
+
+    Spheres and capsules are reduced to their centre point / segment with the radius returned
+    apart; boxes and cylinders are solids in their own frame (`quat_xyzw`, identity when absent).
+    """
+    kind = ob["kind"]
+    if kind == "sphere":
+        c = _vec(ob["center"], 3)
+        return (lambda p: np.linalg.norm(p - c, axis=1)), float(ob["radius"])
+    if kind == "capsule":
+        ca, cb = _vec(ob["a"], 3)[None, :], _vec(ob["b"], 3)[None, :]
+        return (lambda p: point_segment_distance(p, ca, cb)), float(ob["radius"])
+    c = _vec(ob["center"], 3)
+    r = quat_matrix(ob["quat_xyzw"]) if ob.get("quat_xyzw") is not None else np.eye(3)
+
+    def local(p):
+        return (p - c) @ r  # rows: R^T (p - c)
+
+    if kind == "box":
+        h = _vec(ob["half_extents"], 3)
+        return (lambda p: np.linalg.norm(local(p) - np.clip(local(p), -h, h), axis=1)), 0.0
+    if kind == "cylinder":
+        rad, half = float(ob["radius"]), float(ob["length"]) / 2.0
+
+        def cyl(p):
+            q = local(p)
+            dr = np.maximum(np.linalg.norm(q[:, :2], axis=1) - rad, 0.0)
+            dz = np.maximum(np.abs(q[:, 2]) - half, 0.0)
+            return np.hypot(dr, dz)
+
+        return cyl, 0.0
+    return None
+
+
+def segment_obstacle_distance(a: np.ndarray, b: np.ndarray, ob: dict):
+    """(distance from segments a-b to the obstacle's core, the obstacle's own radius) or None for
+    an unknown kind."""
+    got = obstacle_point_distance(ob)
+    if got is None:
+        return None
+    fn, extra = got
+    if ob["kind"] == "sphere":
+        return point_segment_distance(_vec(ob["center"], 3)[None, :], a, b), extra
+    return segment_convex_distance(a, b, fn), extra
 
 
 def wrap180(x):
@@ -306,8 +385,16 @@ def _check_failed(doc: dict, rep: _Report):
             continue
         for key, val in reasons.items():
             m = REASON_RE.match(key)
-            if not m or (m.group("seg") is not None and m.group("seg") not in SEGMENT_LABELS):
-                rep.add("failed", f"blocked[{i}] reason key {key!r} is not no_ik/limits:jN/singular/collision:<seg>/jump")
+            if (
+                not m
+                or (m.group("seg") is not None and m.group("seg") not in SEGMENT_LABELS)
+                or (m.group("pair") is not None and not _is_label_pair(m.group("pair")))
+            ):
+                rep.add(
+                    "failed",
+                    f"blocked[{i}] reason key {key!r} is not no_ik/limits:jN/singular/collision:<seg>/jump/"
+                    "clearance/self:<seg>-<seg>",
+                )
             if not (isinstance(val, int) and not isinstance(val, bool) and val > 0):
                 rep.add("failed", f"blocked[{i}] reason {key!r} count {val!r} is not a positive integer")
     for key in ("nodes", "trajectory"):
@@ -335,6 +422,7 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     step = float(planner["lattice_step_m"])
     mode = doc.get("mode", "rpp")
     interp = planner.get("interpolation", "cartesian")
+    smoothed = planner.get("smoothing", "none") != "none"
 
     nodes = doc["nodes"]
     traj = doc["trajectory"]
@@ -353,12 +441,40 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
         rep.add("nodes", f"first node {npos[0].tolist()} is not the start {start.tolist()}")
     if np.max(np.abs(npos[-1] - target)) > POS_TOL:
         rep.add("nodes", f"last node {npos[-1].tolist()} is not the target {target.tolist()}")
+    # SPEC §8.2: an end off the lattice is joined to its anchor, a corner of its lattice cell, by a
+    # straight connector that keeps the end-effector point outside every obstacle.
+    connectors = set()
+    for which, t_end, t_anchor in (("start", 0, 1), ("target", len(nodes) - 1, len(nodes) - 2)):
+        anchor = doc[which].get("anchor")
+        if anchor is None:
+            continue
+        anchor = _vec(anchor, 3)
+        connectors.add(min(t_end, t_anchor))
+        if np.max(np.abs(npos[t_anchor] - anchor)) > POS_TOL:
+            rep.add("nodes", f"{which}.anchor {anchor.tolist()} is not the node next to the {which} ({npos[t_anchor].tolist()})")
+        end = npos[t_end]
+        if np.any(np.abs(anchor - end) > step + POS_TOL):
+            rep.add("nodes", f"{which}.anchor {anchor.tolist()} is not a corner of the lattice cell of {end.tolist()}")
+        for ob in doc.get("obstacles", []):
+            got = obstacle_point_distance(ob)
+            if got is not None:
+                fn, extra = got
+                dist = segment_convex_distance(end[None, :], anchor[None, :], fn)
+                if float(dist[0]) <= extra:
+                    rep.add("obstacle", f"the connector {end.tolist()} -> {anchor.tolist()} touches obstacle {ob}")
     for t in range(len(nodes) - 1):
+        if t in connectors:
+            continue
         d = (npos[t + 1] - npos[t]) / step
-        if np.max(np.abs(d - np.round(d))) > 1e-6 or np.max(np.abs(np.round(d))) > 1 or np.all(np.round(d) == 0):
+        # SPEC §8.6: a shortcut joins lattice points that need not be neighbours.
+        far = smoothed and np.max(np.abs(np.round(d))) > 1
+        if np.max(np.abs(d - np.round(d))) > 1e-6 or (np.max(np.abs(np.round(d))) > 1 and not far) or np.all(np.round(d) == 0):
             rep.add("nodes", f"nodes {t}->{t + 1} {npos[t].tolist()} -> {npos[t + 1].tolist()} are not lattice neighbours (step {step})")
-    _, first_idx = np.unique(np.round(npos / step).astype(np.int64), axis=0, return_index=True)
-    if len(first_idx) != len(nodes):
+    on_lattice = [t for t in range(len(nodes)) if not (
+        (t == 0 and doc["start"].get("anchor") is not None)
+        or (t == len(nodes) - 1 and doc["target"].get("anchor") is not None))]
+    _, first_idx = np.unique(np.round(npos[on_lattice] / step).astype(np.int64), axis=0, return_index=True)
+    if len(first_idx) != len(on_lattice):
         rep.add("nodes", "the path visits a lattice point twice")
     frames_n = fk_frames(dh, nq, base)
     tcp_n = frames_n[:, 6] @ tool
@@ -389,14 +505,13 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     obstacles = doc.get("obstacles", [])
     for t in range(len(nodes)):
         for j, ob in enumerate(obstacles):
-            if ob["kind"] == "sphere":
-                if np.linalg.norm(npos[t] - _vec(ob["center"], 3)) <= ob["radius"]:
-                    rep.add("obstacle", f"node {t} {npos[t].tolist()} lies in sphere obstacle {j} {ob}")
-            elif ob["kind"] == "box":
-                if np.all(np.abs(npos[t] - _vec(ob["center"], 3)) <= _vec(ob["half_extents"], 3)):
-                    rep.add("obstacle", f"node {t} {npos[t].tolist()} lies in box obstacle {j} {ob}")
-            else:
+            got = obstacle_point_distance(ob)
+            if got is None:
                 rep.add("schema", f"obstacle {j} has unknown kind {ob.get('kind')!r}")
+                continue
+            fn, extra = got
+            if float(fn(npos[t][None, :])[0]) <= extra:
+                rep.add("obstacle", f"node {t} {npos[t].tolist()} lies in {ob['kind']} obstacle {j} {ob}")
 
     # ---- trajectory
     if not traj:
@@ -429,19 +544,13 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     for i in np.nonzero(np.abs(det) <= eps)[0]:
         rep.add("singular", f"sample {i} (segment {seg[i]}): |det J| = {abs(det[i]):.6g} <= {eps}, joints {tq[i].tolist()}")
 
-    segs = segment_points(frames, dh, model, k) + tool_segments(frames, robot, k)
+    segs = capsules(frames, dh, model, k, robot, radii)
     for j, ob in enumerate(obstacles):
-        for a, b, link, label, *own_r in segs:
-            r = own_r[0] if own_r else radii[link - 1]
-            if ob["kind"] == "sphere":
-                dist = point_segment_distance(_vec(ob["center"], 3)[None, :], a, b)
-                lim = r + ob["radius"]
-            elif ob["kind"] == "box":
-                c, h = _vec(ob["center"], 3), _vec(ob["half_extents"], 3)
-                dist = segment_box_distance(a, b, c - h, c + h)
-                lim = r
-            else:
+        for a, b, link, label, r in segs:
+            got = segment_obstacle_distance(a, b, ob)
+            if got is None:
                 continue
+            dist, lim = got[0], r + got[1]
             for i in np.nonzero(dist <= lim + CONTACT_TOL)[0]:
                 rep.add(
                     "collision",
@@ -449,8 +558,15 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
                     f"{ob} (<= {lim:.6g}), joints {tq[i].tolist()}",
                 )
 
+    self_pairs = None
+    if planner.get("self_collision") is True:
+        exempt = {tuple(p) for p in robot.get("self_collision_exempt") or []}
+        labels = [c[3] for c in segs]
+        self_pairs = [(x, y) for i, x in enumerate(labels) for y in labels[i + 1 :] if (x, y) not in exempt]
+        _check_self(segs, self_pairs, None, rep)
     if dense > 0:
-        _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, robot)
+        cartesian = planner.get("interpolation", "cartesian") == "cartesian"
+        _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, robot, cartesian, self_pairs)
 
     ee = frames[:, 6] @ tool
     ee_p = ee[:, :3, 3]
@@ -518,22 +634,112 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
         rep.add("metrics", f"alternations {metrics.get('alternations')!r} is not a non-negative integer")
     ph1 = metrics.get("phase1") or {}
     opt = ph1.get("optimal_length_m")
-    if isinstance(opt, (int, float)) and metrics["path_length_m"] < opt - 1e-9:
+    if isinstance(opt, (int, float)) and metrics["path_length_m"] < opt - 1e-9 and not smoothed:
         rep.add("metrics", f"path_length_m {metrics['path_length_m']} is shorter than the optimum {opt}")
     ms_ = ph1.get("min_steps")
-    if isinstance(ms_, int) and len(nodes) - 1 < ms_:
+    if isinstance(ms_, int) and len(nodes) - 1 < ms_ and not smoothed:
         rep.add("metrics", f"{len(nodes) - 1} moves is fewer than min_steps {ms_}")
 
+    sm = metrics.get("smoothing")
+    if smoothed:
+        if not isinstance(sm, dict):
+            rep.add("smoothing", "planner.smoothing is set but metrics.smoothing is missing")
+        else:
+            if sm["nodes_before"] < len(nodes):
+                rep.add("smoothing", f"{len(nodes)} nodes after smoothing, {sm['nodes_before']} before: a shortcut only removes nodes")
+            if metrics["path_length_m"] > sm["path_length_m_before"] + 1e-9:
+                rep.add("smoothing", f"path_length_m {metrics['path_length_m']} > {sm['path_length_m_before']} before smoothing")
+            if metrics["weighted_joint_motion_deg"] > sm["weighted_joint_motion_deg_before"] + METRIC_TOL:
+                rep.add("smoothing", f"weighted_joint_motion_deg {metrics['weighted_joint_motion_deg']} > {sm['weighted_joint_motion_deg_before']} before")
+    _check_timing(doc, tq, rep)
 
-def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, robot=None):
-    """Collision and singularity at `dense` joint-linear points inside each sample interval."""
+
+#: TOTG's blend deviation δ in joint space (radians, `TIMING_MAX_DEVIATION` of the core, SPEC
+#: §8.6): the timed path passes within δ of each sample, so a finite difference of two samples can
+#: exceed the true mean velocity by at most 2δ/Δt.
+TIMING_DEVIATION_RAD = 1e-4
+#: Relative slack of the limits (the module's ratios are ≤ 1 up to rounding).
+TIMING_REL_TOL = 1e-6
+
+
+def _check_timing(doc: dict, tq: np.ndarray, rep: _Report):
+    """SPEC §8.6: `t_s` per sample from 0, non-decreasing, to `duration_s`; every joint's finite-
+    difference velocity within its limit; at rest at both ends (the first and last interval no
+    longer than accelerating from rest at the joint's limit allows); the ratio metrics ≤ 1."""
+    robot, metrics, traj = doc["robot"], doc["metrics"], doc["trajectory"]
+    if "max_velocity_deg_s" not in robot or "max_acceleration_deg_s2" not in robot:
+        rep.add("timing", "robot.max_velocity_deg_s / max_acceleration_deg_s2 missing")
+        return
+    vmax = np.radians(_vec(robot["max_velocity_deg_s"], 6))
+    amax = np.radians(_vec(robot["max_acceleration_deg_s2"], 6))
+    if any("t_s" not in s for s in traj):
+        rep.add("timing", "a trajectory sample has no t_s")
+        return
+    t = np.array([float(s["t_s"]) for s in traj])
+    if not np.all(np.isfinite(t)):
+        rep.add("timing", "t_s is not finite")
+        return
+    if t[0] != 0.0:
+        rep.add("timing", f"t_s starts at {t[0]}, not 0")
+    for i in np.nonzero(np.diff(t) < 0)[0]:
+        rep.add("timing", f"t_s decreases from sample {i} ({t[i]}) to {i + 1} ({t[i + 1]})")
+    dur = metrics.get("duration_s")
+    if not isinstance(dur, (int, float)) or abs(t[-1] - dur) > 1e-9:
+        rep.add("timing", f"duration_s {dur} is not the last sample's t_s {t[-1]}")
+    for key in ("max_velocity_ratio", "max_acceleration_ratio"):
+        r = metrics.get(key)
+        if not isinstance(r, (int, float)) or not (0.0 <= r <= 1.0 + TIMING_REL_TOL):
+            rep.add("timing", f"{key} = {r!r} is not in [0, 1]")
+    q = np.radians(tq)
+    dq = np.abs(np.diff(q, axis=0))
+    dt = np.diff(t)
+    slack = 2.0 * TIMING_DEVIATION_RAD
+    over = dq > vmax[None, :] * dt[:, None] * (1.0 + TIMING_REL_TOL) + slack
+    for i, j in zip(*np.nonzero(over)):
+        rep.add("velocity", f"samples {i}->{i + 1}: joint {j + 1} moves {dq[i, j]:.6g} rad in {dt[i]:.6g} s, "
+                f"over {vmax[j]:.6g} rad/s")
+    # From rest, |Δq_j| ≤ amax_j Δt²/2 over the first interval (and symmetrically the last).
+    for i in sorted({0, len(dt) - 1}):
+        lim = 0.5 * amax * dt[i] ** 2 * (1.0 + TIMING_REL_TOL) + slack
+        for j in np.nonzero(dq[i] > lim)[0] if len(dt) else []:
+            rep.add("rest", f"interval {i}: joint {j + 1} moves {dq[i, j]:.6g} rad in {dt[i]:.6g} s, more than from rest "
+                    f"at {amax[j]:.6g} rad/s^2")
+
+
+def _segment_pair_distance(a1, b1, a2, b2, n: int = 41) -> np.ndarray:
+    """Distance between segments a1-b1 and a2-b2 (arrays over configurations), from `n` points on
+    each: an upper bound of the true distance, within (|b1-a1| + |b2-a2|) / (2 (n-1))."""
+    t = np.linspace(0.0, 1.0, n)
+    p = a1[:, None, :] + (b1 - a1)[:, None, :] * t[None, :, None]
+    r = a2[:, None, :] + (b2 - a2)[:, None, :] * t[None, :, None]
+    d = np.linalg.norm(p[:, :, None, :] - r[:, None, :, :], axis=3)
+    return d.min(axis=(1, 2))
+
+
+def _check_self(caps, pairs, owner, rep):
+    """SPEC §8.5: the plan's non-exempt capsule pairs (of `caps`, see `capsules`) do not touch (at
+    samples, or at dense points when `owner` maps each configuration to its interval)."""
+    segs = {c[3]: c for c in caps}
+    for x, y in pairs:
+        (a1, b1, _, _, r1), (a2, b2, _, _, r2) = segs[x], segs[y]
+        d = _segment_pair_distance(a1, b1, a2, b2)
+        lim = r1 + r2
+        for i in np.unique(np.nonzero(d <= lim)[0] if owner is None else owner[d <= lim]):
+            where = f"sample {i}" if owner is None else f"between samples {i} and {i + 1}"
+            rep.add("self_collision", f"{where}: {x} and {y} touch (distance {d.min():.6g} <= {lim:.6g})")
+
+
+def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, robot=None, cartesian=True, self_pairs=None):
+    """Collision, self-contact and singularity at `dense` joint-linear points inside each sample
+    interval; a sign change of det J between samples only for Cartesian motion (SPEC §8.5: it
+    crosses a singular configuration; a joint-space move may pass one)."""
     robot = robot or {}
     base = frame_matrix(robot.get("base"))
     same = np.nonzero(seg[1:] == seg[:-1])[0]
     if len(same) == 0:
         return
     det_s = jacobian_det(fk_frames(dh, tq, base))
-    for i in same[np.sign(det_s[same]) != np.sign(det_s[same + 1])]:
+    for i in same[np.sign(det_s[same]) != np.sign(det_s[same + 1])] if cartesian else []:
         rep.add(
             "between_samples",
             f"det J changes sign between samples {i} and {i + 1} (segment {seg[i]}): {det_s[i]:.6g} -> "
@@ -544,19 +750,17 @@ def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, rob
     owner = np.repeat(same, dense)
     frames = fk_frames(dh, q, base)
     det = np.abs(jacobian_det(frames))
-    for i in np.unique(owner[det <= eps]):
+    for i in np.unique(owner[det <= eps]) if cartesian else []:
         rep.add("between_samples", f"singular between samples {i} and {i + 1} (segment {seg[i]})")
-    segs = segment_points(frames, dh, model, k) + tool_segments(frames, robot, k)
+    caps = capsules(frames, dh, model, k, robot, radii)
+    if self_pairs:
+        _check_self(caps, self_pairs, owner, rep)
     for j, ob in enumerate(obstacles):
-        for a, b, link, label, *own_r in segs:
-            r = own_r[0] if own_r else radii[link - 1]
-            if ob["kind"] == "sphere":
-                dist, lim = point_segment_distance(_vec(ob["center"], 3)[None, :], a, b), r + ob["radius"]
-            elif ob["kind"] == "box":
-                c, h = _vec(ob["center"], 3), _vec(ob["half_extents"], 3)
-                dist, lim = segment_box_distance(a, b, c - h, c + h), r
-            else:
+        for a, b, link, label, r in caps:
+            got = segment_obstacle_distance(a, b, ob)
+            if got is None:
                 continue
+            dist, lim = got[0], r + got[1]
             hit = dist <= lim + CONTACT_TOL
             for i in np.unique(owner[hit]):
                 sel = hit & (owner == i)
@@ -621,13 +825,10 @@ def find_valid_configuration(doc: dict, position, rpy_deg, seeds: int = 400, rng
     ok &= np.abs(jacobian_det(f)) > float(robot["singularity_eps"])
     for ob in doc.get("obstacles", []):
         kf = float(robot.get("safety_factor", 1.0))
-        for a, b, link, _, *own_r in segment_points(f, dh, robot.get("collision_model", "full"), kf) + tool_segments(f, robot, kf):
-            r = own_r[0] if own_r else radii[link - 1]
-            if ob["kind"] == "sphere":
-                ok &= point_segment_distance(_vec(ob["center"], 3)[None, :], a, b) > r + ob["radius"]
-            elif ob["kind"] == "box":
-                c, h = _vec(ob["center"], 3), _vec(ob["half_extents"], 3)
-                ok &= segment_box_distance(a, b, c - h, c + h) > r
+        for a, b, link, _, r in capsules(f, dh, robot.get("collision_model", "full"), kf, robot, radii):
+            got = segment_obstacle_distance(a, b, ob)
+            if got is not None:
+                ok &= got[0] > r + got[1]
     hits = np.nonzero(ok)[0]
     return qd[hits[0]] if len(hits) else None
 

@@ -423,56 +423,83 @@ def test_plans_do_not_depend_on_the_thread_count(rpp_bin, tmp_path, which):
     assert docs[0] == docs[1]
 
 
-# Known issues beyond the SPEC's letter (every sample valid, but the motion between two samples is
-# not): each is a reproducer found by this file's generator. Not strict: a change of the planner may
-# choose another path that no longer shows the defect.
-KNOWN_CONTINUITY_ISSUES = [
-    pytest.param(
-        ROOT / "scenes" / "exp3.toml",
-        ["--search", "astar"],
-        id="exp3-det-sign-change",
-        marks=pytest.mark.xfail(
-            reason="segment 0 samples 3->4: det J -0.567 -> +0.584 (IK branch switch across a singularity "
-            "within a 3.76 deg step; joint-linear |det J| drops to 5e-4 < eps)",
-            strict=False,
-        ),
-    ),
-    pytest.param(
-        (47, 20000),
-        [],
-        id="gen20047-collision-between-samples",
-        marks=pytest.mark.xfail(
-            reason="cartesian, segment 4 samples 80->81: link M2->O3 enters sphere 12 by 2.7 mm between samples",
-            strict=False,
-        ),
-    ),
-    pytest.param(
-        (6, 20000),
-        [],
-        id="gen20006-joint-mode-sparse-samples",
-        marks=pytest.mark.xfail(
-            reason="joint interpolation: the joint-linear motion passes theta5 = 0 between samples (det J "
-            "changes sign; harmless for a joint-space move, and the SPEC checks samples only). The samples "
-            "used to be 0.92 m apart at the tool, letting link O2->M2 enter sphere 11 by 25 mm: fixed, joint "
-            "motions are now sampled at motion_step_m along the tool path",
-            strict=False,
-        ),
-    ),
+# Defects beyond §5.4's letter (every sample valid, but the motion between two samples is not), each a
+# reproducer found by this file's generator. SPEC §8.5's certified motion check (the default) must
+# remove them; with `motion_check = "sampled"` they are still there, so the dense check can fail.
+CONTINUITY_CASES = [
+    # segment 0 samples 3->4: det J -0.567 -> +0.584 (IK branch switch across a singularity within a
+    # 3.76° step; joint-linear |det J| drops to 5e-4 < eps).
+    pytest.param(ROOT / "scenes" / "exp3.toml", ["--search", "astar"], id="exp3-det-sign-change"),
+    # cartesian, segment 4 samples 80->81: link M2->O3 enters sphere 12 by 2.7 mm between samples.
+    pytest.param((47, 20000), [], id="gen20047-collision-between-samples"),
 ]
 
 
-@pytest.mark.parametrize("scene, extra", KNOWN_CONTINUITY_ISSUES)
-def test_motion_between_samples_is_free_and_non_singular(rpp_bin, tmp_path, scene, extra):
+def _continuity_path(tmp_path, scene):
     if isinstance(scene, tuple):
         path = tmp_path / "s.toml"
         path.write_text(scene_toml(paper_scene(*scene)))
-    else:
-        path = scene
-    rc, doc, err, _ = run_plan(rpp_bin, path, tmp_path / "p.json", *extra)
+        return path
+    return scene
+
+
+@pytest.mark.parametrize("scene, extra", CONTINUITY_CASES)
+def test_certified_motion_is_free_between_samples(rpp_bin, tmp_path, scene, extra):
+    """SPEC §8.5: with the certified check a plan is free and non-singular between samples (dense
+    joint-linear check, 100 points per interval); a scene that then cannot be planned fails cleanly."""
+    path = _continuity_path(tmp_path, scene)
+    rc, doc, err, _ = run_plan(rpp_bin, path, tmp_path / "p.json", *extra, "--set", "planner.motion_check=certified")
+    assert rc in (0, 1), err
+    assert doc["planner"]["motion_check"] == "certified"
+    violations = pc.check_plan(doc, dense=100)
+    assert not violations, "\n".join(violations)
+
+
+@pytest.mark.parametrize("scene, extra", CONTINUITY_CASES)
+def test_sampled_motion_still_shows_the_defect(rpp_bin, tmp_path, scene, extra):
+    """The same scenes with §5.4's sampled check: every sample passes, the dense check does not."""
+    path = _continuity_path(tmp_path, scene)
+    rc, doc, err, _ = run_plan(rpp_bin, path, tmp_path / "p.json", *extra, "--set", "planner.motion_check=sampled")
     assert rc == 0, err
     assert pc.check_plan(doc) == []
-    violations = pc.check_plan(doc, dense=20)
+    violations = pc.check_plan(doc, dense=100)
+    assert any("between samples" in v for v in violations), violations
+
+
+def test_joint_motion_may_cross_a_singularity(rpp_bin, tmp_path):
+    """SPEC §8.5 rejects a det J sign change in Cartesian motion only: gen20006's joint-space move
+    passes theta5 = 0 between samples, which the dense check accepts, and is otherwise free."""
+    path = _continuity_path(tmp_path, (6, 20000))
+    rc, doc, err, _ = run_plan(rpp_bin, path, tmp_path / "p.json")
+    assert rc in (0, 1), err
+    assert doc["planner"]["interpolation"] == "joint"
+    violations = pc.check_plan(doc, dense=100)
     assert not violations, "\n".join(violations)
+
+
+#: Generated plans the dense check runs over: 100 in CI (about 5 s each on a loaded 2-core machine);
+#: `RPP_DENSE_PLANS=1000` for the issue-14 acceptance run.
+N_DENSE = int(os.environ.get("RPP_DENSE_PLANS", "100"))
+
+
+def test_certified_generated_plans_are_free_between_samples(rpp_bin, tmp_path):
+    """N_DENSE generated scenes (A*, small lattice) planned with the certified check: no plan has a
+    penetration, self-contact or (Cartesian) singular crossing at 100 joint-linear points per interval."""
+    bad, planned = [], 0
+    for i in range(N_DENSE):
+        scene = paper_scene(i, 40000)
+        scene["planner"]["search"] = "astar"
+        path = tmp_path / f"g{i}.toml"
+        path.write_text(scene_toml(scene))
+        rc, doc, err, _ = run_plan(rpp_bin, path, tmp_path / f"g{i}.json")
+        assert rc in (0, 1), f"gen40000+{i}: exit {rc}: {err}"
+        if rc == 0:
+            planned += 1
+            v = pc.check_plan(doc, dense=100)
+            if v:
+                bad.append(f"gen{40000 + i}: {v[:3]}")
+    assert not bad, "\n".join(bad[:20])
+    assert planned >= N_DENSE // 4, f"only {planned} of {N_DENSE} scenes planned"
 
 
 # ------------------------------------------------------------------------------ checking the checker
@@ -649,3 +676,56 @@ def test_cli_entry_point(good_plan, tmp_path):
     p.write_text(json.dumps(bad))
     r = subprocess.run([sys.executable, str(Path(pc.__file__)), str(p)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 1 and "path_length_m" in r.stdout
+
+
+# ------------------------------------------------------------ real cells (SPEC §8.2, §8.3)
+
+CELLS = sorted((ROOT / "scenes" / "cells").glob("*.toml"))
+
+
+@pytest.mark.parametrize("scene", CELLS, ids=[p.stem for p in CELLS])
+def test_cell_scene_plans_pass_the_checker(rpp_bin, tmp_path, scene):
+    """The bundled UR5 cells (rotated boxes, a MoveIt YAML, cylinders, a capsule; ends off the
+    lattice) plan with A* and pass the independent checker, ending exactly at the target."""
+    rc, doc, err, _ = run_plan(rpp_bin, scene, tmp_path / "plan.json", "--search", "astar")
+    assert rc == 0, f"{scene.name}: exit {rc}: {err}"
+    assert_plan_valid(rc, doc, err, scene)
+    assert doc["target"].get("anchor") is not None and doc["start"].get("anchor") is not None
+    assert doc["nodes"][-1]["position"] == doc["target"]["position"]
+    assert doc["nodes"][0]["position"] == doc["start"]["position"]
+    assert doc["metrics"]["target_pose_error"]["position_m"] <= 1e-9
+    assert doc["metrics"]["target_pose_error"]["rotation_deg"] <= 1e-9
+    kinds = {o["kind"] for o in doc["obstacles"]}
+    assert kinds & {"cylinder", "capsule"} or any(o.get("quat_xyzw") for o in doc["obstacles"])
+
+
+def test_segment_distance_to_rotated_box_cylinder_capsule():
+    """Worked by hand: a box turned 90° about z swaps its x and y extents; a cylinder along z; a
+    capsule's distance is to its axis segment minus nothing (the radius is returned apart)."""
+    a, b = np.array([[0.0, 0.5, 0.0]]), np.array([[0.0, 2.0, 0.0]])
+    box = {"kind": "box", "center": [0, 0, 0], "half_extents": [0.3, 0.1, 0.1]}
+    turned = dict(box, quat_xyzw=[0.0, 0.0, math.sin(math.pi / 4), math.cos(math.pi / 4)])
+    assert abs(pc.segment_obstacle_distance(a, b, box)[0][0] - 0.4) < 1e-9
+    assert abs(pc.segment_obstacle_distance(a, b, turned)[0][0] - 0.2) < 1e-9
+    cyl = {"kind": "cylinder", "center": [0, 0, 0], "radius": 0.2, "length": 1.0}
+    assert abs(pc.segment_obstacle_distance(a, b, cyl)[0][0] - 0.3) < 1e-9
+    cap = {"kind": "capsule", "a": [-1, 0, 0], "b": [1, 0, 0], "radius": 0.1}
+    d, extra = pc.segment_obstacle_distance(a, b, cap)
+    assert abs(d[0] - 0.5) < 1e-9 and extra == 0.1
+
+
+def test_checker_catches_a_bad_anchor_and_a_blocked_connector(rpp_bin, tmp_path):
+    scene = ROOT / "scenes" / "cells" / "shelf.toml"
+    rc, doc, err, _ = run_plan(rpp_bin, scene, tmp_path / "plan.json", "--search", "astar")
+    assert rc == 0, err
+
+    def far_anchor(d):
+        d["target"]["anchor"] = [v + 0.5 for v in d["target"]["anchor"]]
+
+    def cylinder_on_connector(d):
+        t, an = np.array(d["target"]["position"]), np.array(d["target"]["anchor"])
+        mid = ((t + an) / 2).tolist()
+        d["obstacles"].append({"kind": "cylinder", "center": mid, "radius": 0.002, "length": 0.01})
+
+    assert "nodes" in _kinds(_tamper(doc, far_anchor))
+    assert "obstacle" in _kinds(_tamper(doc, cylinder_on_connector))

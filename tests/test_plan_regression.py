@@ -33,9 +33,27 @@ from test_plan_checker import (  # noqa: E402
 )
 
 DIGESTS = Path(__file__).resolve().parent / "data" / "plan_digests.json"
-#: Overrides that keep the paper's algorithm where a newer default differs: SPEC §8.4 scales the
-#: default `singularity_eps` with the arm (1e-3 stays for the paper arm; the ur5e/puma scenes move).
-PINNED: list[str] = ["--set", "planner.singularity_eps=0.001"]
+#: Overrides that keep the paper's algorithm where a newer default differs: SPEC §8.5 certifies the
+#: motion between samples and tests self-collision by default; the paper checks samples only. SPEC
+#: §8.4 scales the default `singularity_eps` with the arm (1e-3 stays for the paper arm; the
+#: ur5e/puma scenes would move).
+PINNED: list[str] = [
+    "--set",
+    "planner.motion_check=sampled",
+    "--set",
+    "planner.self_collision=false",
+    # SPEC §8.1 made Phase 2 `global` the default; the guard pins greedy (Algorithm 1).
+    "--set",
+    "planner.phase2=greedy",
+    "--set",
+    "planner.singularity_eps=0.001",
+]
+
+#: Fields SPEC §8.8 adds to the plan document that only state the settings (the pinned ones above):
+#: left out of the digest, so that it pins the plan as SPEC §7 defines it.
+SETTINGS_ONLY = {"planner": ("motion_check", "certify_depth", "self_collision"), "robot": ("self_collision_exempt",)}
+
+
 
 
 def cases() -> list[tuple[str, str | None, dict | None, list[str]]]:
@@ -51,8 +69,26 @@ def cases() -> list[tuple[str, str | None, dict | None, list[str]]]:
     return out
 
 
+#: Fields SPEC §8.6 adds to every plan (the timing of the trajectory and the limits it used). The
+#: digests were recorded before timing existed; the geometry they pin does not depend on it.
+TIMING_FIELDS = {"t_s", "duration_s", "max_velocity_ratio", "max_acceleration_ratio",
+                 "max_velocity_deg_s", "max_acceleration_deg_s2"}
+
+
+def without_timing(doc):
+    if isinstance(doc, dict):
+        return {k: without_timing(v) for k, v in doc.items() if k not in TIMING_FIELDS}
+    if isinstance(doc, list):
+        return [without_timing(v) for v in doc]
+    return doc
+
+
 def digest(doc) -> str:
-    text = json.dumps(without_times(doc), sort_keys=True, separators=(",", ":"))
+    doc = without_timing(without_times(doc))
+    for block, keys in SETTINGS_ONLY.items():
+        for k in keys:
+            doc.get(block, {}).pop(k, None)
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -1,7 +1,7 @@
 """Type stubs of the extension module ``rpp._rpp`` (every public name; see ``rpp.__all__``)."""
 
 from os import PathLike
-from typing import Any, Callable, Mapping, Sequence, TypedDict, final
+from typing import Any, Callable, Mapping, NotRequired, Sequence, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -43,6 +43,8 @@ class _Reachability(TypedDict):
     within_limits: int
     non_singular: int
     collision_free: int
+    anchor: NotRequired[list[float] | None]
+    """SPEC §8.2: present for an end off the lattice, its first anchor (None: no anchor)."""
 
 class _SceneReport(TypedDict):
     scene: str
@@ -52,6 +54,8 @@ class _SceneReport(TypedDict):
     pruned_unreachable: int
     start: _Reachability
     target: _Reachability
+    self_collision: bool
+    self_collision_exempt: list[tuple[str, str]]
 
 class _Progress(TypedDict):
     run: int
@@ -99,6 +103,22 @@ class Robot:
         weights: Sequence[float] | None = None,
         name: str = "custom",
     ) -> Robot: ...
+    @staticmethod
+    def from_urdf(
+        path: str | PathLike[str],
+        base_link: str,
+        tip_link: str,
+        base: _ArrayLike | None = None,
+        tool: _ArrayLike | None = None,
+    ) -> Robot:
+        """The chain from `base_link` to `tip_link` of a URDF file (SPEC §8.4), mounted at `base`
+        (4x4 world pose of `base_link`) with `tool` (4x4 `tip_link` -> TCP)."""
+    @property
+    def base(self) -> _FloatArray:
+        """World pose of frame 0, (4, 4)."""
+    @property
+    def tool(self) -> _FloatArray:
+        """Flange (frame 6) -> tool centre point, (4, 4)."""
     @property
     def name(self) -> str: ...
     @property
@@ -174,6 +194,9 @@ class Plan:
     @property
     def segments(self) -> npt.NDArray[np.int64]: ...
     @property
+    def times(self) -> _FloatArray:
+        """Time of each trajectory sample, ``(m,)`` seconds (SPEC §8.6)."""
+    @property
     def metrics(self) -> dict[str, Any]: ...
     @property
     def learning_curve(self) -> _LearningCurve: ...
@@ -190,3 +213,6 @@ def plan(
 
 def check(scene: Scene) -> _SceneReport:
     """What the planner makes of a scene without planning (as ``rpp check``)."""
+
+def plan_many(scenes: Sequence[Scene], threads: int | None = None) -> list[Plan | PlanningError]:
+    """Plans many scenes with the GIL released; each entry is the scene's Plan or its PlanningError."""

@@ -7,7 +7,10 @@
 //! collision world are built, once.
 
 use crate::collision::Obstacle;
-use crate::config::{CollisionModel, Interpolation, Mode, PlannerConfig, Reward, SearchKind, Selection};
+use crate::config::{
+    CollisionModel, Interpolation, Mode, MotionCheck, Phase2Kind, PlannerConfig, Reward, SearchKind, Selection,
+    Smoothing,
+};
 use crate::error::{Result, RppError};
 use crate::robot::presets::{paper_6dof, PAPER_WEIGHTS};
 use crate::robot::{DhJoint, DhRowDeg, Robot, ToolCapsule, UrdfSource};
@@ -294,6 +297,15 @@ struct RawPlanner {
     episode_step_limit: Option<usize>,
     early_stop: Option<bool>,
     max_alternations: Option<usize>,
+    smoothing: Option<Smoothing>,
+    blend_radius_m: Option<f64>,
+
+    motion_check: Option<MotionCheck>,
+    certify_depth: Option<u32>,
+    self_collision: Option<bool>,
+
+    phase2: Option<Phase2Kind>,
+    posture_weight_deg: Option<f64>,
 }
 
 /// Values that override a loaded scene, as a caller gives them (`--set planner.episodes=100` on the
@@ -463,6 +475,12 @@ impl Scene {
     }
 
     fn from_raw(raw: RawScene, src: &str, default_name: &str) -> Result<Scene> {
+        // SPEC §8.5: self-collision's default depends on the preset (no robot table: the paper's arm).
+        let preset: Option<String> = match &raw.robot {
+            Some(rr) if rr.preset.is_some() => rr.preset.clone(),
+            Some(rr) if rr.joints.is_some() || rr.urdf.is_some() => None,
+            _ => Some("paper-6dof".into()),
+        };
         let robot = match raw.robot {
             Some(rr) => raw_robot(src, rr)?,
             None => paper_6dof(),
@@ -513,10 +531,20 @@ impl Scene {
             set!(episode_step_limit);
             set!(early_stop);
             set!(max_alternations);
+            set!(smoothing);
+            set!(blend_radius_m);
+
+            set!(motion_check);
+            set!(certify_depth);
+
+            set!(phase2);
+            set!(posture_weight_deg);
             planner.gamma = p.gamma;
+            planner.self_collision = p.self_collision;
         }
         // SPEC §8.4: the default scales with the arm (1e-3 exactly for the paper arm).
         planner.singularity_eps = raw_singularity_eps.unwrap_or_else(|| robot.default_singularity_eps());
+        planner.self_collision = Some(planner.self_collision_for(preset.as_deref()));
 
         check_obstacles(src, &obstacles)?;
         Ok(Scene {
@@ -671,6 +699,17 @@ fn raw_robot(src: &str, rr: RawRobot) -> Result<Robot> {
     if rr.tool_radius.is_some() || !caps.is_empty() {
         let key = if caps.is_empty() { "robot.tool_radius" } else { "robot.tool_capsules" };
         robot = robot.with_tool_geometry(rr.tool_radius.unwrap_or(0.0), caps).map_err(|e| err(key, e.to_string()))?;
+    }
+    for (key, given) in [
+        ("robot.max_velocity_deg_s", &rr.max_velocity_deg_s),
+        ("robot.max_acceleration_deg_s2", &rr.max_acceleration_deg_s2),
+    ] {
+        if let Some(v) = given {
+            finite_all(src, key, v)?;
+            if let Some(j) = v.iter().position(|x| *x <= 0.0) {
+                return Err(err(key, format!("joint {} must be > 0, got {}", j + 1, v[j])));
+            }
+        }
     }
     let mut velocity = urdf_velocity;
     if let Some(v) = rr.max_velocity_deg_s {

@@ -234,6 +234,8 @@ fn a_urdf_scene_loads_the_chain_with_its_velocity_limits() {
     let base = rpp_core::robot::arms::ur5_base_in_base_link();
     assert!(close(&scene.robot.fk(&q), &(base * preset.fk(&q)), 1e-8), "{} vs {}", scene.robot.fk(&q), preset.fk(&q));
     assert!(scene.robot.joints().iter().all(|j| (j.min + std::f64::consts::PI).abs() < 1e-12));
-    assert!(scene.robot.max_velocity().iter().all(Option::is_some));
+    // The URDF's `<limit velocity>` (ur5.urdf: 3.15 rad/s on joints 1-3, 3.2 on 4-6) replaces the default.
+    let v = scene.robot.max_velocity();
+    assert_eq!(v, [3.15, 3.15, 3.15, 3.2, 3.2, 3.2], "{v:?}");
     assert!(scene.robot.urdf_source().is_some());
 }

@@ -34,6 +34,8 @@ struct CheckDoc<'a> {
     pruned_unreachable: usize,
     start: ReachDoc,
     target: ReachDoc,
+    self_collision: bool,
+    self_collision_exempt: Vec<[&'a str; 2]>,
 }
 
 /// Reachability of one end point.
@@ -46,6 +48,9 @@ struct ReachDoc {
     within_limits: usize,
     non_singular: usize,
     collision_free: usize,
+    /// SPEC §8.2: the first anchor, present when the point is off the lattice (null: no anchor).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    anchor: Option<Option<[f64; 3]>>,
 }
 
 impl From<&Reachability> for ReachDoc {
@@ -58,11 +63,12 @@ impl From<&Reachability> for ReachDoc {
             within_limits: r.within_limits,
             non_singular: r.non_singular,
             collision_free: r.collision_free,
+            anchor: (!r.on_lattice).then_some(r.anchor),
         }
     }
 }
 
-fn to_json<'a>(scene: &'a Scene, r: &SceneReport) -> CheckDoc<'a> {
+fn to_json<'a>(scene: &'a Scene, r: &'a SceneReport) -> CheckDoc<'a> {
     CheckDoc {
         scene: &scene.name,
         valid: true,
@@ -72,6 +78,8 @@ fn to_json<'a>(scene: &'a Scene, r: &SceneReport) -> CheckDoc<'a> {
         pruned_unreachable: r.pruned_unreachable,
         start: (&r.start).into(),
         target: (&r.target).into(),
+        self_collision: r.self_collision,
+        self_collision_exempt: r.self_collision_exempt.iter().map(|(a, b)| [a.as_str(), b.as_str()]).collect(),
     }
 }
 
@@ -98,7 +106,20 @@ fn to_text(scene: &Scene, r: &SceneReport) -> String {
     ));
     t.push_str(&reach_text("start ", &r.start));
     t.push_str(&reach_text("target", &r.target));
+    let pairs: Vec<String> = r.self_collision_exempt.iter().map(|(a, b)| format!("{a}/{b}")).collect();
+    t.push_str(&format!(
+        "self-collision: {}; exempt pairs (adjacent or fixed distance): {}\n",
+        if r.self_collision { "on" } else { "off" },
+        if pairs.is_empty() { "none".to_string() } else { pairs.join(", ") }
+    ));
     for (name, x) in [("start", &r.start), ("target", &r.target)] {
+        match (x.on_lattice, x.anchor) {
+            (true, _) => {}
+            (false, Some(a)) => t.push_str(&format!("{name} is off the lattice: anchor [{}]\n", nums(&a, 2, ", "))),
+            (false, None) => t.push_str(&format!(
+                "note: the {name} is off the lattice and no corner of its cell can be its anchor (no_anchor)\n"
+            )),
+        }
         if x.feasible_orientations == 0 {
             t.push_str(&format!("note: the {name} has no valid configuration; planning will fail there\n"));
         }

@@ -15,6 +15,11 @@ use std::process::ExitCode;
 /// Runs `rpp plan`. Planning failure: the failed-plan JSON is still written to `-o`, and the error
 /// goes back to `main` (exit 1).
 pub fn run(a: PlanArgs) -> CliResult<ExitCode> {
+    for (flag, path) in [("-o", &a.output), ("--csv", &a.csv)] {
+        if let Some(p) = path {
+            crate::refuse_overwriting_input(&a.scene, p, flag)?;
+        }
+    }
     let problem = Problem::from_toml_file(&a.scene)?.with_overrides(&a.run.overrides()?)?;
     let show_progress = !a.quiet && std::io::stderr().is_terminal();
     match run_planner(&problem, a.run.threads(), show_progress)? {
@@ -58,7 +63,7 @@ pub fn run(a: PlanArgs) -> CliResult<ExitCode> {
 /// Calls the planner, with a progress bar on stderr while Phase 1 trains when `show_progress`.
 fn run_planner(problem: &Problem, threads: Option<usize>, show_progress: bool) -> rpp_core::Result<Outcome> {
     if !show_progress {
-        return plan_with(problem, PlanOptions { threads, progress: None });
+        return plan_with(problem, PlanOptions { threads, ..PlanOptions::default() });
     }
     // The bar appears with the first report, so A* (which reports nothing) shows none.
     let mut bar: Option<ProgressBar> = None;
@@ -89,7 +94,7 @@ fn run_planner(problem: &Problem, threads: Option<usize>, show_progress: bool) -
                 None => String::new(),
             });
         };
-        plan_with(problem, PlanOptions { threads, progress: Some(&mut report) })
+        plan_with(problem, PlanOptions { threads, progress: Some(&mut report), ..PlanOptions::default() })
     };
     if let Some(b) = bar {
         b.finish_and_clear();
@@ -97,20 +102,22 @@ fn run_planner(problem: &Problem, threads: Option<usize>, show_progress: bool) -
     result
 }
 
-fn write_file(path: &Path, text: &str) -> CliResult<()> {
-    std::fs::write(path, text).map_err(|e| CliError::output(path, e))
+pub(crate) fn write_file(path: &Path, text: &str) -> CliResult<()> {
+    crate::write_atomic(path, text)
 }
 
-/// One row per trajectory sample: segment, joints (degrees), end-effector position by the core's FK.
+/// One row per trajectory sample: segment, joints (degrees), end-effector position by the core's FK,
+/// and the sample's time `t_s` (seconds; empty if the plan is untimed).
 fn trajectory_csv(problem: &Problem, plan: &Plan) -> String {
-    let mut s = String::from("sample,segment,j1_deg,j2_deg,j3_deg,j4_deg,j5_deg,j6_deg,x_m,y_m,z_m\n");
+    let mut s = String::from("sample,segment,j1_deg,j2_deg,j3_deg,j4_deg,j5_deg,j6_deg,x_m,y_m,z_m,t_s\n");
     let path = plan.tool_path(problem.robot());
     for (i, (smp, p)) in plan.trajectory.iter().zip(&path).enumerate() {
         s.push_str(&format!(
-            "{i},{},{},{}\n",
+            "{i},{},{},{},{}\n",
             smp.segment,
             smp.joints_deg.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(","),
-            nums(p, 9, ",")
+            nums(p, 9, ","),
+            smp.t_s.map(|t| format!("{t}")).unwrap_or_default()
         ));
     }
     s

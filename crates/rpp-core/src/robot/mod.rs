@@ -136,6 +136,14 @@ pub struct UrdfSource {
     pub dh_flange: Isometry3<f64>,
 }
 
+/// Speed limit of every joint when the scene gives none, deg/s: a conservative value (industrial
+/// arms publish about 150–600 deg/s per axis), so an unconfigured plan is slow rather than unsafe.
+pub const DEFAULT_MAX_VELOCITY_DEG_S: f64 = 90.0;
+
+/// Acceleration limit of every joint when the scene gives none, deg/s² (conservative, as
+/// [`DEFAULT_MAX_VELOCITY_DEG_S`]: full speed in half a second).
+pub const DEFAULT_MAX_ACCELERATION_DEG_S2: f64 = 180.0;
+
 /// A 6R arm.
 #[derive(Clone, Debug)]
 pub struct Robot {
@@ -155,16 +163,23 @@ pub struct Robot {
     tool_radius: f64,
     /// Extra tool capsules (tool frame).
     tool_capsules: Vec<ToolCapsule>,
-    /// Per-joint velocity limits, rad/s (`None`: not given); for the timing feature.
-    max_velocity: [Option<f64>; 6],
-    /// Per-joint acceleration limits, rad/s² (`None`: not given).
-    max_acceleration: [Option<f64>; 6],
     /// The URDF this arm was loaded from, if any.
     urdf: Option<std::sync::Arc<UrdfSource>>,
     family: IkFamily,
+    /// Per-joint speed limits, rad/s (SPEC §8.6 `max_velocity_deg_s`).
+    max_velocity: [f64; 6],
+    /// Per-joint acceleration limits, rad/s² (SPEC §8.6 `max_acceleration_deg_s2`).
+    max_acceleration: [f64; 6],
     /// Trigonometry and closed-form constants derived from `joints` (kinematics only).
     kin: KinCache,
 }
+
+/// Largest joint limit magnitude, degrees: ±720° (two turns each way) holds every industrial
+/// arm's range and bounds the 2π-equivalents `ik` lists to five per joint.
+pub const MAX_LIMIT_DEG: f64 = 720.0;
+
+/// Largest eq. 11 weight: a sum of weighted joint motions over a plan must stay finite.
+pub const MAX_WEIGHT: f64 = 1e6;
 
 impl Robot {
     /// Builds and validates an arm; detects the IK family (errors if neither Pieper family).
@@ -182,9 +197,24 @@ impl Robot {
                     j.max.to_degrees()
                 )));
             }
+            // Each limit bounds how many 2π-equivalents `ik` lists per joint (at most five here).
+            for (key, v) in [("min_deg", j.min), ("max_deg", j.max)] {
+                if v.to_degrees().abs() > MAX_LIMIT_DEG {
+                    return Err(RppError::InvalidInput(format!(
+                        "joint {}: `{key}` = {}° is beyond the bound ±{MAX_LIMIT_DEG}°",
+                        i + 1,
+                        crate::pose::clean(v.to_degrees())
+                    )));
+                }
+            }
         }
         if !(link_radius.is_finite() && link_radius >= 0.0) {
             return Err(RppError::InvalidInput(format!("link_radius must be finite and >= 0, got {link_radius}")));
+        }
+        if let Some(w) = weights.iter().find(|w| w.is_finite() && **w > MAX_WEIGHT) {
+            return Err(RppError::InvalidInput(format!(
+                "weights: {w:e} is beyond the bound {MAX_WEIGHT:e} (eq. 11 costs must stay finite)"
+            )));
         }
         if weights.iter().any(|w| !(w.is_finite() && *w >= 0.0)) {
             return Err(RppError::InvalidInput(format!("weights must be finite and >= 0, got {weights:?}")));
@@ -201,12 +231,39 @@ impl Robot {
             base_rot: nalgebra::Matrix3::identity(),
             tool_radius: 0.0,
             tool_capsules: Vec::new(),
-            max_velocity: [None; 6],
-            max_acceleration: [None; 6],
             urdf: None,
             family,
+            max_velocity: [DEFAULT_MAX_VELOCITY_DEG_S.to_radians(); 6],
+            max_acceleration: [DEFAULT_MAX_ACCELERATION_DEG_S2.to_radians(); 6],
             kin: KinCache::new(&joints, family),
         })
+    }
+
+    /// The same arm with other per-joint speed and acceleration limits (rad/s, rad/s²; SPEC §8.6),
+    /// each finite and > 0. They bound the time parameterisation of a plan, not its geometry.
+    pub fn with_speed_limits(mut self, max_velocity: [f64; 6], max_acceleration: [f64; 6]) -> Result<Self> {
+        for (what, vals) in [("max_velocity", &max_velocity), ("max_acceleration", &max_acceleration)] {
+            if let Some(j) = vals.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
+                return Err(RppError::InvalidInput(format!(
+                    "{what} of joint {} must be finite and > 0, got {}",
+                    j + 1,
+                    vals[j]
+                )));
+            }
+        }
+        self.max_velocity = max_velocity;
+        self.max_acceleration = max_acceleration;
+        Ok(self)
+    }
+
+    /// Per-joint speed limits, rad/s (default [`DEFAULT_MAX_VELOCITY_DEG_S`] on every joint).
+    pub fn max_velocity(&self) -> [f64; 6] {
+        self.max_velocity
+    }
+
+    /// Per-joint acceleration limits, rad/s² (default [`DEFAULT_MAX_ACCELERATION_DEG_S2`]).
+    pub fn max_acceleration(&self) -> [f64; 6] {
+        self.max_acceleration
     }
 
     /// A built-in arm by name (see [`presets::TABLE`]).
@@ -286,22 +343,13 @@ impl Robot {
         Ok(self)
     }
 
-    /// The same arm with per-joint velocity limits (rad/s) and acceleration limits (rad/s²), stored
-    /// for the timing feature; `None` where not given. Each given value must be finite and > 0.
-    pub fn with_dynamic_limits(mut self, velocity: [Option<f64>; 6], acceleration: [Option<f64>; 6]) -> Result<Self> {
-        for (what, v) in [("velocity", &velocity), ("acceleration", &acceleration)] {
-            if let Some((i, x)) =
-                v.iter().enumerate().find_map(|(i, x)| x.filter(|x| !(x.is_finite() && *x > 0.0)).map(|x| (i, x)))
-            {
-                return Err(RppError::InvalidInput(format!(
-                    "joint {}: max {what} must be finite and > 0, got {x}",
-                    i + 1
-                )));
-            }
-        }
-        self.max_velocity = velocity;
-        self.max_acceleration = acceleration;
-        Ok(self)
+    /// The same arm with the given per-joint velocity (rad/s) and acceleration (rad/s²) limits laid
+    /// over its current ones (`None`: keep), as a URDF's `<limit velocity>` is; see
+    /// [`Robot::with_speed_limits`].
+    pub fn with_dynamic_limits(self, velocity: [Option<f64>; 6], acceleration: [Option<f64>; 6]) -> Result<Self> {
+        let v = std::array::from_fn(|j| velocity[j].unwrap_or(self.max_velocity[j]));
+        let a = std::array::from_fn(|j| acceleration[j].unwrap_or(self.max_acceleration[j]));
+        self.with_speed_limits(v, a)
     }
 
     /// The same arm with another DH table (limits, offsets), the IK family detected again; radii,
@@ -328,6 +376,11 @@ impl Robot {
 
     /// The same arm with other eq. 11 weights.
     pub fn with_weights(mut self, w: [f64; 6]) -> Result<Self> {
+        if let Some(x) = w.iter().find(|x| x.is_finite() && **x > MAX_WEIGHT) {
+            return Err(RppError::InvalidInput(format!(
+                "weights: {x:e} is beyond the bound {MAX_WEIGHT:e} (eq. 11 costs must stay finite)"
+            )));
+        }
         if w.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
             return Err(RppError::InvalidInput(format!("weights must be finite and >= 0, got {w:?}")));
         }
@@ -378,14 +431,6 @@ impl Robot {
     /// Extra tool capsules, tool frame.
     pub fn tool_capsules(&self) -> &[ToolCapsule] {
         &self.tool_capsules
-    }
-    /// Per-joint velocity limits, rad/s (`None` where not given).
-    pub fn max_velocity(&self) -> &[Option<f64>; 6] {
-        &self.max_velocity
-    }
-    /// Per-joint acceleration limits, rad/s² (`None` where not given).
-    pub fn max_acceleration(&self) -> &[Option<f64>; 6] {
-        &self.max_acceleration
     }
     /// The URDF this arm was loaded from, if any.
     pub fn urdf_source(&self) -> Option<&UrdfSource> {

@@ -633,8 +633,22 @@ pub fn robot_from_urdf_mounted(
     tool: Isometry3<f64>,
 ) -> Result<Robot> {
     let weights = crate::robot::presets::PAPER_WEIGHTS;
-    let (robot, dh, _) = robot_from_urdf_file(path, base_link, tip_link, 0.06, weights)?;
-    robot.with_base(base * dh.base)?.with_tool(dh.flange * tool)
+    let file = path.as_ref().display().to_string();
+    let (robot, dh, chain) = robot_from_urdf_file(path, base_link, tip_link, 0.06, weights)?;
+    let velocity = chain.max_velocities();
+    let source = crate::robot::UrdfSource {
+        file,
+        base_link: base_link.to_string(),
+        tip_link: tip_link.to_string(),
+        chain,
+        dh_base: dh.base,
+        dh_flange: dh.flange,
+    };
+    Ok(robot
+        .with_base(base * dh.base)?
+        .with_tool(dh.flange * tool)?
+        .with_dynamic_limits(velocity, [None; 6])?
+        .with_urdf_source(source))
 }
 
 /// [`robot_from_urdf_mounted`] with no base or tool: FK gives `tip_link` in `base_link`.
