@@ -755,9 +755,6 @@ impl CollisionWorld {
     }
 }
 
-/// `O1..O6, M2, M3` at one configuration (the points of [`Chain`]).
-type ChainPoints = [Vector3<f64>; 8];
-
 /// One centre segment of a model: start point, end point, the link it envelops, its label.
 #[derive(Clone, Copy, Debug)]
 struct SegmentDef {
@@ -791,8 +788,23 @@ const PAPER_SEGMENTS: [SegmentDef; 5] = [
     seg(O5, O6, 5, "O5->O6"),
 ];
 
-/// Most capsules an envelope holds.
-pub const MAX_SEGMENTS: usize = 7;
+/// Most arm segments of a model (`full`).
+const MAX_ARM_SEGMENTS: usize = 7;
+
+/// Most capsules an envelope holds: arm segments, the O6 -> TCP capsule and the tool capsules
+/// (SPEC §8.4).
+pub const MAX_SEGMENTS: usize = MAX_ARM_SEGMENTS + 1 + crate::robot::MAX_TOOL_CAPSULES;
+
+/// Labels of the tool segments: the O6 -> TCP capsule, then `tool[i]` of `[robot] tool_capsules`.
+const TOOL_LABELS: [&str; 1 + crate::robot::MAX_TOOL_CAPSULES] =
+    ["O6->TCP", "tool[0]", "tool[1]", "tool[2]", "tool[3]", "tool[4]", "tool[5]", "tool[6]", "tool[7]"];
+
+/// A tool segment in the flange frame (frame 6): start and `end - start`, metres.
+#[derive(Clone, Copy, Debug)]
+struct ToolSegment {
+    a: Vector3<f64>,
+    d: Vector3<f64>,
+}
 
 /// A centre segment at a configuration, ready for distance queries.
 #[derive(Clone, Copy, Debug)]
@@ -885,6 +897,9 @@ pub struct CollisionChecker {
     /// `1 / (k |b - a|)^2`: a constant of the DH table, so no division per check.
     segment_inv_len2: [f64; MAX_SEGMENTS],
     n_segments: usize,
+    /// Segments `n_arm..n_segments` are the tool's, in the flange frame (`tool[k - n_arm]`).
+    n_arm: usize,
+    tool_segments: [ToolSegment; 1 + crate::robot::MAX_TOOL_CAPSULES],
     /// Self-collision in force (SPEC §8.5); [`CollisionChecker::with_self_collision`].
     self_collision: bool,
     /// The capsule pairs tested against each other (indices into `segments`, lower first, in order).
@@ -907,6 +922,9 @@ impl CollisionChecker {
             segment_radius: [0.0; MAX_SEGMENTS],
             segment_inv_len2: [1.0; MAX_SEGMENTS],
             n_segments: 0,
+            n_arm: 0,
+            tool_segments: [ToolSegment { a: Vector3::zeros(), d: Vector3::zeros() };
+                1 + crate::robot::MAX_TOOL_CAPSULES],
             robot,
             world,
             model,
@@ -931,6 +949,29 @@ impl CollisionChecker {
                 c.segment_radius[c.n_segments] = c.robot.link_radii()[def.link as usize - 1];
                 c.n_segments += 1;
             }
+        }
+        c.n_arm = c.n_segments;
+        // Tool geometry (SPEC §8.4), in the flange frame: the capsule O6 -> TCP, then each tool
+        // capsule (tool frame, so `tool * a`). Labelled with the link of the flange, 6.
+        let tool = *c.robot.tool();
+        let mut tool_defs: Vec<(usize, Vector3<f64>, Vector3<f64>, f64)> = Vec::new();
+        if c.robot.tool_radius() > 0.0 {
+            tool_defs.push((0, Vector3::zeros(), tool.translation.vector, c.robot.tool_radius()));
+        }
+        for (i, tc) in c.robot.tool_capsules().iter().enumerate() {
+            let a = (tool * Point3::from(tc.a)).coords;
+            let b = (tool * Point3::from(tc.b)).coords;
+            tool_defs.push((i + 1, a, b, tc.radius));
+        }
+        for (label, a, b, r) in tool_defs {
+            let len = (b - a).norm();
+            let k = c.n_segments;
+            c.segments[k] = seg(O6, O6, 6, TOOL_LABELS[label]);
+            c.tool_segments[k - c.n_arm] = ToolSegment { a, d: b - a };
+            // A ball (a = b) has no direction: `t` is then 0 and the distance is to `a`.
+            c.segment_inv_len2[k] = if len > 1e-12 { 1.0 / (safety_factor * len).powi(2) } else { 0.0 };
+            c.segment_radius[k] = r;
+            c.n_segments += 1;
         }
         c.reach = c.capsule_reach_table();
         let (pairs, exempt) = c.classify_pairs();
@@ -1013,8 +1054,9 @@ impl CollisionChecker {
 
     fn capsule_reach_table(&self) -> [[f64; 6]; MAX_SEGMENTS] {
         let rows = self.robot.joints();
-        let pts = self.robot.chain(&[0.0; 6]).pts;
-        let (segs, n) = self.hot_segments_at(&pts);
+        let chain = self.robot.chain(&[0.0; 6]);
+        let pts = chain.pts;
+        let (segs, n) = self.hot_segments_at(&chain);
         let mut out = [[0.0; 6]; MAX_SEGMENTS];
         for (k, s) in segs[..n].iter().enumerate() {
             let l = s.def.link as usize;
@@ -1048,7 +1090,7 @@ impl CollisionChecker {
                 })
             };
             let chain = self.robot.chain(&q);
-            let (segs, _) = self.hot_segments_at(&chain.pts);
+            let (segs, _) = self.hot_segments_at(&chain);
             // Which joint axes each (unlengthened) centre segment has an end on, as bits.
             let on_axis: Vec<u8> = (0..n)
                 .map(|k| {
@@ -1099,7 +1141,7 @@ impl CollisionChecker {
         if !self.self_collision || self.self_pairs.is_empty() {
             return None;
         }
-        let (segs, _) = self.hot_segments_at(&chain.pts);
+        let (segs, _) = self.hot_segments_at(&chain);
         self.self_pairs.iter().find_map(|&(a, b)| {
             let (sa, sb) = (&segs[a as usize], &segs[b as usize]);
             let reach = sa.radius + sb.radius;
@@ -1116,7 +1158,8 @@ impl CollisionChecker {
     /// is skipped, which is the early exit). `caps` gives one cap per capsule, then one per pair.
     pub fn clearance_profile(&self, q: &[f64; 6], caps: &ProfileCaps) -> ClearanceProfile {
         let (segs, n) = self.hot_segments(q);
-        let mut out = ClearanceProfile { capsules: [0.0; MAX_SEGMENTS], pairs: Vec::new() };
+        // Entries past the model's capsules stay infinite: no capsule there, so no contact.
+        let mut out = ClearanceProfile { capsules: [f64::INFINITY; MAX_SEGMENTS], pairs: Vec::new() };
         for (k, seg) in segs[..n].iter().enumerate() {
             out.capsules[k] = self.world.segment_clearance_min(seg, caps.capsules[k]);
         }
@@ -1155,12 +1198,12 @@ impl CollisionChecker {
     /// The model's segments at `q`, safety factor applied, in a fixed array.
     #[inline]
     fn hot_segments(&self, q: &[f64; 6]) -> ([HotSegment; MAX_SEGMENTS], usize) {
-        self.hot_segments_at(&self.robot.chain(q).pts)
+        self.hot_segments_at(&self.robot.chain(q))
     }
 
     /// The model's segments on chain points already computed.
     #[inline]
-    fn hot_segments_at(&self, pts: &ChainPoints) -> ([HotSegment; MAX_SEGMENTS], usize) {
+    fn hot_segments_at(&self, chain: &Chain) -> ([HotSegment; MAX_SEGMENTS], usize) {
         let mut out = [HotSegment {
             a: Vector3::zeros(),
             d: Vector3::x(),
@@ -1171,17 +1214,26 @@ impl CollisionChecker {
             def: FULL_SEGMENTS[0],
         }; MAX_SEGMENTS];
         for (k, hs) in out.iter_mut().enumerate().take(self.n_segments) {
-            *hs = self.hot_segment(pts, k);
+            *hs = self.hot_segment(chain, k);
         }
         (out, self.n_segments)
     }
 
-    /// Segment `k` of the model on chain points `pts`, safety factor applied.
+    /// Segment `k` of the model on the chain of a configuration, safety factor applied.
     #[inline(always)]
-    fn hot_segment(&self, pts: &ChainPoints, k: usize) -> HotSegment {
+    fn hot_segment(&self, chain: &Chain, k: usize) -> HotSegment {
         let def = self.segments[k];
-        let a = pts[def.start as usize];
-        let d = (pts[def.end as usize] - a) * self.safety_factor;
+        let pts = &chain.pts;
+        let (a, d) = if k < self.n_arm {
+            let a = pts[def.start as usize];
+            (a, (pts[def.end as usize] - a) * self.safety_factor)
+        } else {
+            // Tool segment: from the flange frame (O6; x6, y6, z6) to the world.
+            let t = &self.tool_segments[k - self.n_arm];
+            let (x6, y6, z6) = (&chain.x6, &chain.y6, &chain.z[5]);
+            let a = pts[O6 as usize] + x6 * t.a.x + y6 * t.a.y + z6 * t.a.z;
+            (a, (x6 * t.d.x + y6 * t.d.y + z6 * t.d.z) * self.safety_factor)
+        };
         let r = self.segment_radius[k];
         let b = a + d;
         HotSegment {
@@ -1226,7 +1278,7 @@ impl CollisionChecker {
     /// the singularity test): each capsule is built only when the ones before it are free.
     #[inline(always)]
     pub(crate) fn first_contact_chain(&self, chain: &Chain) -> Option<Contact> {
-        (0..self.n_segments).find_map(|k| self.segment_contact(&self.hot_segment(&chain.pts, k)))
+        (0..self.n_segments).find_map(|k| self.segment_contact(&self.hot_segment(chain, k)))
     }
 
     /// [`CollisionChecker::first_contact`] on an envelope already computed (the distance half of a
@@ -1281,7 +1333,7 @@ impl CollisionChecker {
     fn clearance_min_chain(&self, chain: &Chain, stop_below: f64) -> f64 {
         let mut best = f64::INFINITY;
         for k in 0..self.n_segments {
-            best = self.world.segment_clearance_min(&self.hot_segment(&chain.pts, k), best);
+            best = self.world.segment_clearance_min(&self.hot_segment(chain, k), best);
             if best.is_nan() || best < stop_below {
                 break;
             }

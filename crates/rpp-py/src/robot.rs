@@ -72,6 +72,45 @@ impl PyRobot {
         Ok(PyRobot { inner: robot })
     }
 
+    /// The chain from `base_link` to `tip_link` of a URDF file (SPEC §8.4: six revolute or
+    /// continuous joints, fixed joints folded in, its limits and velocity limits), mounted at `base`
+    /// (4×4 world pose of `base_link`, default identity) with `tool` (4×4 `tip_link` → TCP).
+    #[staticmethod]
+    #[pyo3(signature = (path, base_link, tip_link, base = None, tool = None))]
+    fn from_urdf(
+        path: std::path::PathBuf,
+        base_link: &str,
+        tip_link: &str,
+        base: Option<Vec<Vec<f64>>>,
+        tool: Option<Vec<Vec<f64>>>,
+    ) -> PyResult<Self> {
+        let frame = |m: Option<Vec<Vec<f64>>>, what: &str| -> PyResult<rpp_core::nalgebra::Isometry3<f64>> {
+            let Some(m) = m else { return Ok(rpp_core::nalgebra::Isometry3::identity()) };
+            if m.len() != 4 || m.iter().any(|r| r.len() != 4) {
+                return Err(PyValueError::new_err(format!("{what} must be a 4x4 matrix")));
+            }
+            let flat: Vec<f64> = m.into_iter().flatten().collect();
+            pose_from_rows(&flat).map_err(|why| PyValueError::new_err(format!("{what} is not a rigid transform: {why}")))
+        };
+        let (base, tool) = (frame(base, "base")?, frame(tool, "tool")?);
+        let robot = guard(|| rpp_core::robot::urdf::robot_from_urdf_mounted(&path, base_link, tip_link, base, tool))?;
+        Ok(PyRobot { inner: robot })
+    }
+
+    /// World pose of frame 0, `(4, 4)` (SPEC §8.4 `base`; the identity unless mounted).
+    #[getter]
+    fn base<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let rows = pose_rows(self.inner.base());
+        Array2::from_shape_vec((4, 4), rows.to_vec()).expect("4x4").into_pyarray(py)
+    }
+
+    /// Flange (frame 6) → tool centre point, `(4, 4)` (SPEC §8.4 `tool`).
+    #[getter]
+    fn tool<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let rows = pose_rows(self.inner.tool());
+        Array2::from_shape_vec((4, 4), rows.to_vec()).expect("4x4").into_pyarray(py)
+    }
+
     /// Name of the arm.
     #[getter]
     fn name(&self) -> &str {
@@ -195,46 +234,73 @@ impl PyRobot {
 
     /// The arm rebuilt from the state of `__reduce__` (pickle's and `copy`'s way back).
     #[staticmethod]
+    #[allow(clippy::too_many_arguments)]
     fn _from_state(
         name: &str,
         joints_json: &str,
         radii: [f64; 6],
         weights: [f64; 6],
         tool: [f64; 7],
+        base: [f64; 7],
+        geometry_json: &str,
+        limits: ([f64; 6], [f64; 6]),
     ) -> PyResult<Self> {
         let joints: [DhJoint; 6] = serde_json::from_str(joints_json)
             .map_err(|e| PyValueError::new_err(format!("bad pickled robot joints: {e}")))?;
-        let [x, y, z, qi, qj, qk, qw] = tool;
-        let rot =
-            rpp_core::nalgebra::UnitQuaternion::from_quaternion(rpp_core::nalgebra::Quaternion::new(qw, qi, qj, qk));
-        let tool = rpp_core::nalgebra::Isometry3::from_parts(rpp_core::nalgebra::Translation3::new(x, y, z), rot);
+        let (tool_radius, capsules): (f64, Vec<rpp_core::robot::ToolCapsule>) = serde_json::from_str(geometry_json)
+            .map_err(|e| PyValueError::new_err(format!("bad pickled tool geometry: {e}")))?;
         let robot = Robot::new(name, joints, 0.0, weights)
             .and_then(|r| r.with_link_radii(radii))
-            .and_then(|r| r.with_tool(tool))
+            .and_then(|r| r.with_tool(isometry_from_state(tool)))
+            .and_then(|r| r.with_base(isometry_from_state(base)))
+            .and_then(|r| r.with_tool_geometry(tool_radius, capsules))
+            .and_then(|r| r.with_speed_limits(limits.0, limits.1))
             .py()?;
         Ok(PyRobot { inner: robot })
     }
 
-    /// Pickle and `copy`: name, the DH joints in radians (as JSON, exact), radii, weights and the
-    /// tool (translation and quaternion `i, j, k, w`).
-    #[allow(clippy::type_complexity)]
-    fn __reduce__<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyAny>, (String, String, [f64; 6], [f64; 6], [f64; 7]))> {
+    /// Pickle and `copy`: name, the DH joints in radians (as JSON, exact), radii, weights, the tool
+    /// and the base (translation and quaternion `i, j, k, w`), the tool capsules and the speed
+    /// limits. (A URDF arm's record of its file is not kept: the copy is the same arm.)
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, RobotState)> {
         let r = &self.inner;
         let joints = serde_json::to_string(r.joints())
             .map_err(|e| PyValueError::new_err(format!("robot joints do not serialise: {e}")))?;
-        let t = r.tool();
-        let (v, q) = (t.translation.vector, t.rotation.coords);
-        let tool = [v.x, v.y, v.z, q.x, q.y, q.z, q.w];
+        let geometry = serde_json::to_string(&(r.tool_radius(), r.tool_capsules()))
+            .map_err(|e| PyValueError::new_err(format!("tool geometry does not serialise: {e}")))?;
         let rebuild = py.get_type::<PyRobot>().getattr("_from_state")?;
-        Ok((rebuild, (r.name().to_string(), joints, *r.link_radii(), *r.weights(), tool)))
+        let state = (
+            r.name().to_string(),
+            joints,
+            *r.link_radii(),
+            *r.weights(),
+            isometry_state(r.tool()),
+            isometry_state(r.base()),
+            geometry,
+            (r.max_velocity(), r.max_acceleration()),
+        );
+        Ok((rebuild, state))
     }
 
     fn __repr__(&self) -> String {
         format!("Robot(name={:?}, family={:?})", self.inner.name(), self.inner.family())
     }
+}
+
+/// What `Robot.__reduce__` pickles (see there).
+type RobotState = (String, String, [f64; 6], [f64; 6], [f64; 7], [f64; 7], String, ([f64; 6], [f64; 6]));
+
+/// A rigid transform as pickled: translation, then quaternion `i, j, k, w`.
+fn isometry_state(t: &rpp_core::nalgebra::Isometry3<f64>) -> [f64; 7] {
+    let (v, q) = (t.translation.vector, t.rotation.coords);
+    [v.x, v.y, v.z, q.x, q.y, q.z, q.w]
+}
+
+/// The inverse of [`isometry_state`].
+fn isometry_from_state(s: [f64; 7]) -> rpp_core::nalgebra::Isometry3<f64> {
+    let [x, y, z, qi, qj, qk, qw] = s;
+    let rot = rpp_core::nalgebra::UnitQuaternion::from_quaternion(rpp_core::nalgebra::Quaternion::new(qw, qi, qj, qk));
+    rpp_core::nalgebra::Isometry3::from_parts(rpp_core::nalgebra::Translation3::new(x, y, z), rot)
 }
 
 /// One DH row from a sequence of six numbers or a dict of the scene file's keys (parsed by the core's
