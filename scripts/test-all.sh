@@ -14,10 +14,22 @@ cargo build --release --locked -p rpp-cli
 target_dir="${CARGO_TARGET_DIR:-target}"
 case "$target_dir" in /*) ;; *) target_dir="$PWD/$target_dir" ;; esac
 export RPP_BIN="$target_dir/release/rpp"
+# The viewer's browser test (tests/test_viz.py) opens its HTML in Debian's chromium, headless, driven
+# by chromedriver. Installed when missing; once present the test may not skip (RPP_REQUIRE_BROWSER).
+if ! { command -v chromium && command -v chromedriver; } >/dev/null; then
+  sudo=""
+  if [ "$(id -u)" != 0 ]; then sudo="sudo -n"; fi
+  if command -v apt-get >/dev/null; then
+    $sudo apt-get update -qq || true
+    $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium chromium-driver \
+      || echo "warning: could not install chromium; the browser test will skip"
+  fi
+fi
+if { command -v chromium && command -v chromedriver; } >/dev/null; then export RPP_REQUIRE_BROWSER=1; fi
 python3 -m venv .venv
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet "maturin>=1.8,<2" "pytest>=8" "hypothesis>=6" "numpy>=1.24" "mypy>=1.10"
+.venv/bin/python -m pip install --quiet "maturin>=1.8,<2" "pytest>=8" "hypothesis>=6" "numpy>=1.24" "mypy>=1.10" "selenium>=4.10,<5"
 # Builds the extension (release, abi3) from pyproject.toml; the `plot` extra brings matplotlib so
-# rpp.plot is tested too.
-.venv/bin/python -m pip install --quiet ".[plot]"
+# rpp.plot is tested too, the `viz` extra Plotly for rpp.viz.
+.venv/bin/python -m pip install --quiet ".[plot,viz]"
 .venv/bin/python -m pytest -q tests

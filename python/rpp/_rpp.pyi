@@ -30,6 +30,15 @@ class _BlockedNode(TypedDict, total=False):
     failed_at: list[float]
     """Where Phase 2 failed, when that node (the Phase-1 goal) could not be blocked."""
 
+class _Capsules(TypedDict):
+    a: _FloatArray
+    """One end of each centre segment, ``(k, 3)`` (``(N, k, 3)`` for a batch), metres."""
+    b: _FloatArray
+    """The other end, same shape."""
+    radius: _FloatArray
+    link: npt.NDArray[np.int64]
+    label: list[str]
+
 class _LearningCurve(TypedDict):
     steps: npt.NDArray[np.int64]
     reached_goal: npt.NDArray[np.bool_]
@@ -100,6 +109,7 @@ class Robot:
         link_radius: float = 0.5,
         weights: Sequence[float] | None = None,
         name: str = "custom",
+        link_radii: Sequence[float] | None = None,
     ) -> Robot: ...
     @property
     def name(self) -> str: ...
@@ -113,6 +123,8 @@ class Robot:
         """``(6,)`` → ``(4, 4)``; ``(N, 6)`` → ``(N, 4, 4)``."""
     def frames(self, q_deg: _ArrayLike) -> _FloatArray:
         """Frames 0..6 at ``(6,)`` degrees, ``(7, 4, 4)``."""
+    def capsules(self, q_deg: _ArrayLike, collision_model: str = "full", safety_factor: float = 1.0) -> _Capsules:
+        """The collision capsules (SPEC §4) at ``(6,)`` or ``(N, 6)`` degrees, as the planner builds them."""
     def ik(self, pose: _ArrayLike) -> _FloatArray:
         """All solutions within the limits, ``(k, 6)`` degrees."""
     def ik_batch(self, poses_in: _ArrayLike) -> tuple[_FloatArray, npt.NDArray[np.int64]]:

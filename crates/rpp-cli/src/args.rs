@@ -36,6 +36,9 @@ pub enum Command {
     Check(CheckArgs),
     /// Plans many scenes at once: one plan JSON per scene in a directory, and summary.csv/summary.json.
     Batch(BatchArgs),
+    /// Writes the animated 3D view of a plan JSON as one self-contained HTML file (runs the Python
+    /// package's viewer, `rpp.viz`: needs `pip install "rpp[viz]"`).
+    View(ViewArgs),
     /// Plans the paper's four experiments (scenes fp, exp1, exp2, exp3) and prints them beside the
     /// paper's Table 2 and §4.3 figures.
     Paper(PaperArgs),
@@ -171,12 +174,27 @@ pub struct PlanArgs {
     /// the trajectory), arm.svg (the arm at every node).
     #[arg(long, value_name = "DIR")]
     pub svg: Option<PathBuf>,
+    /// Write the animated 3D view (self-contained HTML) here, as `rpp view` does; also for a failed
+    /// plan (obstacles and blocked nodes).
+    #[arg(long, value_name = "out.html")]
+    pub html: Option<PathBuf>,
     /// Scene overrides and threads.
     #[command(flatten)]
     pub run: RunArgs,
     /// Print neither the summary nor the progress bar (errors are still printed).
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `rpp view`.
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// Plan JSON (as `rpp plan -o` writes it, failed plans included).
+    #[arg(value_name = "PLAN.json")]
+    pub plan: PathBuf,
+    /// The HTML file to write (plotly.js embedded: opens offline, no server).
+    #[arg(short, long, value_name = "out.html")]
+    pub output: PathBuf,
 }
 
 /// `rpp check`.

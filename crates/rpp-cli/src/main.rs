@@ -120,13 +120,18 @@ pub fn write_atomic(path: &std::path::Path, text: &str) -> CliResult<()> {
 /// Refuses an output path that names the same file as the input `input` (`rpp plan s.toml -o
 /// s.toml` would replace the scene with its plan). An output that does not exist yet is never it.
 pub fn refuse_overwriting_input(input: &std::path::Path, output: &std::path::Path, flag: &str) -> CliResult<()> {
+    refuse_overwriting(input, output, flag, "the scene file")
+}
+
+/// [`refuse_overwriting_input`] for any input, named by `what` (`"the plan file"`) in the message.
+/// Two spellings of one path that does not exist yet are refused too.
+pub fn refuse_overwriting(input: &std::path::Path, output: &std::path::Path, flag: &str, what: &str) -> CliResult<()> {
     match (std::fs::canonicalize(input), std::fs::canonicalize(output)) {
-        (Ok(a), Ok(b)) if a == b => Err(CliError::output(
-            output,
-            format!("{flag} would overwrite the scene file {}; choose another path", input.display()),
-        )),
-        _ => Ok(()),
+        (Ok(a), Ok(b)) if a == b => {}
+        _ if input == output => {}
+        _ => return Ok(()),
     }
+    Err(CliError::output(output, format!("{flag} would overwrite {what} {}; choose another path", input.display())))
 }
 
 /// Writes `text` to stderr, ignoring failures (there is nowhere left to report them).
@@ -143,6 +148,7 @@ fn run(cli: args::Cli) -> CliResult<ExitCode> {
         args::Command::Check(a) => commands::check::run(a),
         args::Command::Paper(a) => commands::paper::run(a),
         args::Command::Batch(a) => commands::batch::run(a),
+        args::Command::View(a) => commands::view::run(a),
     }
 }
 

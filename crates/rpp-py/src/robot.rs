@@ -5,12 +5,14 @@ use crate::convert::{
     config_deg, configs_array_deg, map_configs_deg, pose_from_rows, pose_rows, poses, poses_array, ArrayIn,
 };
 use crate::errors::{guard, IntoPyResult};
-use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::ndarray::{Array1, Array2, Array3, Axis};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rpp_core::batch::{LimitedIk, MAX_BRANCHES};
+use rpp_core::collision::{CollisionChecker, CollisionWorld};
+use rpp_core::config::CollisionModel;
 use rpp_core::robot::presets::PAPER_WEIGHTS;
 use rpp_core::robot::DhRowDeg;
 use rpp_core::{DhJoint, Robot};
@@ -21,6 +23,9 @@ const PARALLEL_MIN: usize = 256;
 
 /// Poses per Rayon task in `ik_batch` (~0.1 ms of work: coarse enough that scheduling is noise).
 const IK_CHUNK: usize = 256;
+
+/// Configurations per Rayon task in `capsules`.
+const CAPSULE_CHUNK: usize = 512;
 
 /// `(solutions, counts)` of `ik_batch`.
 type IkBatch<'py> = (Bound<'py, PyArray3<f64>>, Bound<'py, PyArray1<i64>>);
@@ -48,15 +53,18 @@ impl PyRobot {
     }
 
     /// An arm from six DH rows, each `(alpha_deg, a, d, offset_deg, min_deg, max_deg)` or a dict
-    /// with those keys (`offset_deg` may be left out of a dict: 0).
+    /// with those keys (`offset_deg` may be left out of a dict: 0). `link_radii` (six capsule
+    /// radii, metres), when given, replaces `link_radius` link by link, as a plan JSON's
+    /// `robot.link_radii` does.
     #[staticmethod]
-    #[pyo3(signature = (rows, link_radius = 0.5, weights = None, name = "custom"))]
+    #[pyo3(signature = (rows, link_radius = 0.5, weights = None, name = "custom", link_radii = None))]
     fn from_dh(
         py: Python<'_>,
         rows: &Bound<'_, PyAny>,
         link_radius: f64,
         weights: Option<[f64; 6]>,
         name: &str,
+        link_radii: Option<[f64; 6]>,
     ) -> PyResult<Self> {
         let rows: Vec<Bound<'_, PyAny>> = rows.try_iter()?.collect::<PyResult<_>>()?;
         if rows.len() != 6 {
@@ -68,7 +76,12 @@ impl PyRobot {
             let row = dh_row(py, row).map_err(msg)?;
             joints[i] = row.to_joint().map_err(|(k, m)| msg(format!("`{k}` {m}")))?;
         }
-        let robot = Robot::new(name, joints, link_radius, weights.unwrap_or(PAPER_WEIGHTS)).py()?;
+        let robot = Robot::new(name, joints, link_radius, weights.unwrap_or(PAPER_WEIGHTS))
+            .and_then(|r| match link_radii {
+                Some(radii) => r.with_link_radii(radii),
+                None => Ok(r),
+            })
+            .py()?;
         Ok(PyRobot { inner: robot })
     }
 
@@ -121,6 +134,57 @@ impl PyRobot {
     fn frames<'py>(&self, py: Python<'py>, q_deg: ArrayIn<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let q = config_deg(&q_deg, "q_deg")?;
         Ok(poses_array(&self.inner.frames(&q)).into_pyarray(py))
+    }
+
+    /// The arm's collision capsules (SPEC §4) as the planner builds them, at a `(6,)` configuration
+    /// in degrees or at each row of `(N, 6)`: `collision_model` is `"full"` or `"paper"` and
+    /// `safety_factor` the paper's k >= 1 (a plan JSON's `robot.collision_model` and
+    /// `robot.safety_factor`). Returns a dict: `a` and `b`, the ends of each centre segment
+    /// (`(k, 3)`, or `(N, k, 3)` for a batch; metres, world frame, k applied); `radius` `(k,)`
+    /// metres; `link` `(k,)` the DH link (1-based) each envelops; `label` the k segment names
+    /// (`"O2->M2"`). Zero-length segments are left out, so k <= 7 and depends only on the DH table.
+    #[pyo3(signature = (q_deg, collision_model = "full", safety_factor = 1.0))]
+    fn capsules<'py>(
+        &self,
+        py: Python<'py>,
+        q_deg: ArrayIn<'py>,
+        collision_model: &str,
+        safety_factor: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        // The core's own spelling of the model names (serde), so no list of names lives here.
+        let model: CollisionModel =
+            serde_json::from_value(serde_json::Value::String(collision_model.into())).map_err(|_| {
+                PyValueError::new_err(format!("collision_model must be \"full\" or \"paper\", got {collision_model:?}"))
+            })?;
+        let world = CollisionWorld::new(Vec::new()).py()?;
+        let checker = CollisionChecker::new(self.inner.clone(), world, model, safety_factor).py()?;
+        let at_zero = checker.capsules(&[0.0; 6]);
+        let k = at_zero.len();
+        let fill = |q: &[f64; 6], out: &mut [f64]| {
+            for (c, o) in checker.capsules(q).iter().zip(out.chunks_exact_mut(6)) {
+                o[..3].copy_from_slice(c.a.coords.as_slice());
+                o[3..].copy_from_slice(c.b.coords.as_slice());
+            }
+        };
+        // A degenerate arm has no capsule; one ignored slot per row keeps the rows' shape checks.
+        let width = (6 * k).max(1);
+        let (mut flat, n, batched) =
+            map_configs_deg(py, &q_deg, "q_deg", width, CAPSULE_CHUNK, PARALLEL_MIN, f64::NAN, fill)?;
+        flat.truncate(n * 6 * k);
+        let ends = Array3::from_shape_vec((n * k, 2, 3), flat).expect("two ends per capsule");
+        let (a, b) = (ends.index_axis(Axis(1), 0).to_owned(), ends.index_axis(Axis(1), 1).to_owned());
+        let d = PyDict::new(py);
+        if batched {
+            d.set_item("a", a.into_shape_with_order((n, k, 3)).expect("k per row").into_pyarray(py))?;
+            d.set_item("b", b.into_shape_with_order((n, k, 3)).expect("k per row").into_pyarray(py))?;
+        } else {
+            d.set_item("a", a.into_pyarray(py))?;
+            d.set_item("b", b.into_pyarray(py))?;
+        }
+        d.set_item("radius", Array1::from_iter(at_zero.iter().map(|c| c.radius)).into_pyarray(py))?;
+        d.set_item("link", Array1::from_iter(at_zero.iter().map(|c| c.link as i64)).into_pyarray(py))?;
+        d.set_item("label", at_zero.iter().map(|c| c.label).collect::<Vec<_>>())?;
+        Ok(d)
     }
 
     /// Every IK solution of a `(4, 4)` pose within the joint limits, `(k, 6)` degrees, in the

@@ -7,6 +7,7 @@ pub mod fk;
 pub mod ik;
 pub mod paper;
 pub mod plan;
+pub mod view;
 
 use rpp_core::plan::clean;
 use rpp_core::Robot;

@@ -15,10 +15,13 @@ use std::process::ExitCode;
 /// Runs `rpp plan`. Planning failure: the failed-plan JSON is still written to `-o`, and the error
 /// goes back to `main` (exit 1).
 pub fn run(a: PlanArgs) -> CliResult<ExitCode> {
-    for (flag, path) in [("-o", &a.output), ("--csv", &a.csv)] {
+    for (flag, path) in [("-o", &a.output), ("--csv", &a.csv), ("--html", &a.html)] {
         if let Some(p) = path {
             crate::refuse_overwriting_input(&a.scene, p, flag)?;
         }
+    }
+    if let (Some(json), Some(html)) = (&a.output, &a.html) {
+        crate::refuse_overwriting(json, html, "--html", "the plan JSON (-o)")?;
     }
     let problem = Problem::from_toml_file(&a.scene)?.with_overrides(&a.run.overrides()?)?;
     let show_progress = !a.quiet && std::io::stderr().is_terminal();
@@ -33,6 +36,9 @@ pub fn run(a: PlanArgs) -> CliResult<ExitCode> {
             }
             if let Some(dir) = &a.svg {
                 crate::plot::write_all(dir, &problem, &plan)?;
+            }
+            if let Some(html) = &a.html {
+                write_html(html, a.output.as_deref(), &json)?;
             }
             if a.json {
                 out(&format!("{json}\n"))?;
@@ -51,6 +57,9 @@ pub fn run(a: PlanArgs) -> CliResult<ExitCode> {
             let json = failure.to_json();
             if let Some(path) = &a.output {
                 write_file(path, &json)?;
+            }
+            if let Some(html) = &a.html {
+                write_html(html, a.output.as_deref(), &json)?;
             }
             if a.json {
                 out(&format!("{json}\n"))?;
@@ -100,6 +109,21 @@ fn run_planner(problem: &Problem, threads: Option<usize>, show_progress: bool) -
         b.finish_and_clear();
     }
     result
+}
+
+/// `--html`: the viewer of the plan JSON `-o` wrote, or of `json` in a temporary file beside `html`.
+fn write_html(html: &Path, written: Option<&Path>, json: &str) -> CliResult<()> {
+    if let Some(plan) = written {
+        return super::view::render_html(plan, html);
+    }
+    let mut name = std::ffi::OsString::from(".");
+    name.push(html.file_name().ok_or_else(|| CliError::output(html, "is not a file name"))?);
+    name.push(format!(".plan-{}.json", std::process::id()));
+    let tmp = html.with_file_name(name);
+    write_file(&tmp, json)?;
+    let rendered = super::view::render_html(&tmp, html);
+    let _ = std::fs::remove_file(&tmp);
+    rendered
 }
 
 pub(crate) fn write_file(path: &Path, text: &str) -> CliResult<()> {
