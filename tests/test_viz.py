@@ -141,6 +141,15 @@ def test_a_failed_plan_shows_its_blocked_nodes(failed: rpp.PlanningError) -> Non
     assert "planning failed" in fig.layout.title.text and not fig.frames
 
 
+def test_show_opens_the_figure(exp3, monkeypatch: pytest.MonkeyPatch) -> None:
+    import plotly.graph_objects as go
+
+    shown = []
+    monkeypatch.setattr(go.Figure, "show", lambda self, *a, **k: shown.append(self))
+    fig = viz.show(exp3[1], scene=exp3[0], max_frames=5)
+    assert shown == [fig] and len(fig.frames) == 5
+
+
 def test_to_html_is_one_self_contained_file_written_atomically(exp3, tmp_path: Path) -> None:
     out = viz.to_html(exp3[1], tmp_path / "v.html")
     html = out.read_text()
@@ -263,7 +272,8 @@ def _wait(driver, script: str, timeout: float = 30.0):
 
 
 def _pixel_stats(driver, png: bytes) -> dict:
-    """Mean and standard deviation of the grey levels of a PNG, decoded by the browser itself."""
+    """Mean and standard deviation of the grey levels of the middle of a PNG (x 25-75 %, y 15-75 %:
+    the 3D scene, not the legend, title or slider), decoded by the browser itself."""
     url = "data:image/png;base64," + base64.b64encode(png).decode()
     return driver.execute_async_script(
         """
@@ -273,7 +283,8 @@ def _pixel_stats(driver, png: bytes) -> dict:
           const c = document.createElement('canvas');
           c.width = img.width; c.height = img.height;
           const g = c.getContext('2d', {willReadFrequently: true}); g.drawImage(img, 0, 0);
-          const d = g.getImageData(0, 0, c.width, c.height).data;
+          const [x0, y0] = [Math.floor(0.25 * c.width), Math.floor(0.15 * c.height)];
+          const d = g.getImageData(x0, y0, Math.floor(0.5 * c.width), Math.floor(0.6 * c.height)).data;
           let s = 0, s2 = 0, n = d.length / 4;
           for (let i = 0; i < d.length; i += 4) { const v = (d[i] + d[i+1] + d[i+2]) / 3; s += v; s2 += v * v; }
           const mean = s / n;
@@ -333,6 +344,4 @@ def test_the_page_loads_draws_and_scrubs_to_the_target(browser, exp3, tmp_path: 
     after_png = plot.screenshot_as_png
     assert after_png != before_png
     assert not [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
-    if os.environ.get("RPP_VIZ_SCREENSHOT"):  # how docs/img/exp3-viewer.png is made
-        Path(os.environ["RPP_VIZ_SCREENSHOT"]).write_bytes(after_png)
     print(f"exp3.html: {page.stat().st_size / 1e6:.2f} MB, {n_frames} frames, loaded in {load_s:.1f} s")

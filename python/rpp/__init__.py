@@ -9,7 +9,8 @@ kinematics and collision model through numpy arrays. Angles are in degrees, leng
 >>> plan.joints.shape[1]
 6
 
-Plotting lives in :mod:`rpp.plot` (``pip install rpp[plot]`` for matplotlib).
+Plotting lives in :mod:`rpp.plot` (``pip install rpp[plot]`` for matplotlib), the animated 3D viewer
+in :mod:`rpp.viz` (``pip install rpp[viz]`` for Plotly).
 """
 
 from rpp._rpp import (
