@@ -121,7 +121,7 @@ def test_frames_are_timed_and_end_at_the_target(exp3) -> None:
     idx, labels, ms = viz._frame_samples(doc, viz.MAX_FRAMES)
     assert idx[0] == 0 and idx[-1] == len(plan.trajectory) - 1 and np.all(np.diff(idx) >= 0)
     t = plan.times
-    assert ms == round(1000 * t[-1] / (len(idx) - 1)) and labels[-1] == f"{t[-1]:.2f} s"
+    assert ms == round(1000 * t[-1] / (len(idx) - 1)) and labels[-1] == f"t = {t[-1]:.2f} s"
     untimed = {**doc, "trajectory": [{k: v for k, v in s.items() if k != "t_s"} for s in doc["trajectory"]]}
     idx2, labels2, ms2 = viz._frame_samples(untimed, 10)
     assert idx2[0] == 0 and idx2[-1] == len(plan.trajectory) - 1 and len(idx2) <= 10
@@ -164,10 +164,16 @@ def test_to_html_is_one_self_contained_file_written_atomically(exp3, tmp_path: P
 def test_python_m_rpp_viz(exp3, tmp_path: Path) -> None:
     plan_json = tmp_path / "p.json"
     plan_json.write_text(exp3[1].to_json())
-    r = subprocess.run([sys.executable, "-m", "rpp.viz", str(plan_json), str(tmp_path / "o.html")], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "rpp.viz", str(plan_json), str(tmp_path / "o.html")], capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "o.html").stat().st_size > 1_000_000
-    r = subprocess.run([sys.executable, "-m", "rpp.viz", str(tmp_path / "missing.json"), str(tmp_path / "x.html")], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "rpp.viz", str(tmp_path / "missing.json"), str(tmp_path / "x.html")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "missing.json" in r.stderr
 
 
@@ -185,7 +191,9 @@ def test_rpp_view_and_plan_html(exp3, tmp_path: Path) -> None:
     env = {**os.environ, "RPP_PYTHON": sys.executable}
     plan_json = tmp_path / "p.json"
     plan_json.write_text(exp3[1].to_json())
-    r = subprocess.run([cli, "view", str(plan_json), "-o", str(tmp_path / "v.html")], env=env, capture_output=True, text=True)
+    r = subprocess.run(
+        [cli, "view", str(plan_json), "-o", str(tmp_path / "v.html")], env=env, capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stderr
     assert "Plotly.newPlot" in (tmp_path / "v.html").read_text()
     # The output may not replace the input.
@@ -193,9 +201,19 @@ def test_rpp_view_and_plan_html(exp3, tmp_path: Path) -> None:
     assert r.returncode == 2 and "overwrite the plan file" in r.stderr
     scene = tmp_path / "s.toml"
     scene.write_text(EXP3.read_text())
-    r = subprocess.run([cli, "plan", str(scene), "--search", "astar", "-q", "--html", str(scene)], env=env, capture_output=True, text=True)
+    r = subprocess.run(
+        [cli, "plan", str(scene), "--search", "astar", "-q", "--html", str(scene)],
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "overwrite the scene" in r.stderr and scene.read_text() == EXP3.read_text()
-    r = subprocess.run([cli, "plan", str(scene), "--search", "astar", "-q", "--html", str(tmp_path / "p.html")], env=env, capture_output=True, text=True)
+    r = subprocess.run(
+        [cli, "plan", str(scene), "--search", "astar", "-q", "--html", str(tmp_path / "p.html")],
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     assert "Plotly.newPlot" in (tmp_path / "p.html").read_text()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.html", "p.json", "s.toml", "v.html"]  # no temporary left
@@ -217,7 +235,9 @@ def test_rpp_view_says_what_to_install(exp3, tmp_path: Path) -> None:
     fake.chmod(0o755)
     for python in (str(fake), str(tmp_path / "no-such-python")):
         env = {**os.environ, "RPP_PYTHON": python}
-        r = subprocess.run([cli, "view", str(plan_json), "-o", str(tmp_path / "v.html")], env=env, capture_output=True, text=True)
+        r = subprocess.run(
+            [cli, "view", str(plan_json), "-o", str(tmp_path / "v.html")], env=env, capture_output=True, text=True
+        )
         assert r.returncode == 2, r.stderr
         assert 'pip install "rpp[viz]"' in r.stderr
         assert not (tmp_path / "v.html").exists()
@@ -240,7 +260,9 @@ def browser():
         if os.environ.get("RPP_REQUIRE_BROWSER") == "1":
             pytest.fail(reason)
         pytest.skip(reason)
-    webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed (scripts/test-all.sh installs it)")
+    webdriver = pytest.importorskip(
+        "selenium.webdriver", reason="selenium is not installed (scripts/test-all.sh installs it)"
+    )
     opts = webdriver.ChromeOptions()
     opts.binary_location = paths[0]
     for arg in (
@@ -314,7 +336,10 @@ def test_the_page_loads_draws_and_scrubs_to_the_target(browser, exp3, tmp_path: 
     page = viz.to_html(plan, tmp_path / "exp3.html")
     t0 = time.monotonic()
     browser.get(page.resolve().as_uri())
-    _wait(browser, "const gd = document.getElementById('rpp-viewer'); return !!(gd && gd._fullLayout && gd.querySelector('canvas'));")
+    _wait(
+        browser,
+        "const gd = document.getElementById('rpp-viewer'); return !!(gd && gd._fullLayout && gd.querySelector('canvas'));",
+    )
     time.sleep(1.0)  # the first WebGL frame
     load_s = time.monotonic() - t0
     errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]

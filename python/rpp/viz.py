@@ -108,7 +108,7 @@ def _frame_samples(doc: dict[str, Any], max_frames: int) -> tuple[np.ndarray, li
         times = np.asarray(t, dtype=float)
         at = np.linspace(0.0, times[-1], n)
         idx = np.minimum(np.searchsorted(times, at - 1e-12), m - 1)
-        labels = [f"{times[i]:.2f} s" for i in idx]
+        labels = [f"t = {times[i]:.2f} s" for i in idx]
         return idx, labels, max(1, round(1000 * times[-1] / (n - 1)))
     idx = np.unique(np.round(np.linspace(0, m - 1, n)).astype(int))
     return idx, [f"sample {i}" for i in idx], UNTIMED_FRAME_MS
@@ -188,11 +188,15 @@ def _box_mesh(center: list[float], half: list[float], quat_xyzw: list[float] | N
     return verts, faces
 
 
-def _cylinder_mesh(center: list[float], radius: float, length: float, quat_xyzw: list[float]) -> tuple[np.ndarray, np.ndarray]:
+def _cylinder_mesh(
+    center: list[float], radius: float, length: float, quat_xyzw: list[float]
+) -> tuple[np.ndarray, np.ndarray]:
     phi = np.linspace(0.0, 2 * np.pi, 2 * _AROUND, endpoint=False)
     n = len(phi)
     ring = np.stack([radius * np.cos(phi), radius * np.sin(phi), np.zeros(n)], axis=1)
-    local = np.concatenate([[[0, 0, -length / 2]], ring - [0, 0, length / 2], ring + [0, 0, length / 2], [[0, 0, length / 2]]])
+    local = np.concatenate(
+        [[[0, 0, -length / 2]], ring - [0, 0, length / 2], ring + [0, 0, length / 2], [[0, 0, length / 2]]]
+    )
     verts = local @ _rotation(quat_xyzw).T + np.asarray(center, float)
     j = np.arange(n)
     jn = (j + 1) % n
@@ -226,27 +230,19 @@ def _obstacle_mesh(o: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def _mesh(go: Any, verts: np.ndarray, faces: np.ndarray, **kw: Any) -> Any:
-    v = verts.astype(np.float32)
-    return go.Mesh3d(
-        x=v[:, 0], y=v[:, 1], z=v[:, 2], i=faces[:, 0], j=faces[:, 1], k=faces[:, 2], flatshading=False, **kw
-    )
+    """A Mesh3d of triangles ``faces`` over ``verts`` (32-bit in the page: half the bytes)."""
+    v, f = verts.astype(np.float32), faces.astype(np.int32)
+    return go.Mesh3d(x=v[:, 0], y=v[:, 1], z=v[:, 2], i=f[:, 0], j=f[:, 1], k=f[:, 2], flatshading=False, **kw)
 
 
-def _points(go: Any, p: np.ndarray, **kw: Any) -> Any:
+def _points(go: Any, p: Any, **kw: Any) -> Any:
+    """A Scatter3d of points ``p`` (array-like, one point or ``(n, 3)``)."""
     p = np.asarray(p, float).reshape(-1, 3)
     return go.Scatter3d(x=p[:, 0], y=p[:, 1], z=p[:, 2], **kw)
 
 
-def figure(plan: Plan | PlanningError | dict[str, Any] | str | os.PathLike[str], scene: Scene | None = None, max_frames: int = MAX_FRAMES) -> Any:
-    """The animated Plotly figure of a plan (what ``show`` opens and ``to_html`` writes).
-
-    ``plan`` is an ``rpp.Plan``, an ``rpp.PlanningError`` (a failed plan: obstacles, start, target
-    and its blocked nodes, no arm), the plan document as a dict or JSON text, or a plan JSON file.
-    ``scene`` gives the exact arm (needed only for robots the document's DH block does not
-    describe, such as URDF arms); by default the arm is rebuilt from the document.
-    """
-    go = _plotly()
-    doc = _document(plan)
+def _scene_traces(go: Any, doc: dict[str, Any]) -> list[Any]:
+    """The still part: obstacles, start, target, the numbered nodes and a failed plan's blocked nodes."""
     traces: list[Any] = []
     for n, o in enumerate(doc.get("obstacles", [])):
         mesh = _obstacle_mesh(o)
@@ -257,60 +253,100 @@ def figure(plan: Plan | PlanningError | dict[str, Any] | str | os.PathLike[str],
         traces.append(
             _mesh(go, *mesh, color="#8c8c8c", opacity=0.45, name="obstacles", hovertext=label, hoverinfo="text",
                   legendgroup="obstacles", showlegend=not traces)
-        )
-    start, target = doc["start"]["position"], doc["target"]["position"]
-    traces.append(_points(go, start, mode="markers+text", text=["start"], textposition="bottom center", name="start", marker=dict(size=6, color="#2ca02c")))
-    traces.append(_points(go, target, mode="markers+text", text=["target"], textposition="bottom center", name="target", marker=dict(size=6, color="#d62728")))
-    nodes = doc.get("nodes", [])
-    if nodes:
-        p = np.array([nd["position"] for nd in nodes], float)
-        hover = [f"node {i + 1}<br>rpy {nd['rpy_deg']} deg<br>joints {nd['joints_deg']} deg" for i, nd in enumerate(nodes)]
+        )  # fmt: skip
+    for name, color in (("start", "#2ca02c"), ("target", "#d62728")):
         traces.append(
-            _points(go, p, mode="markers+text", text=[str(i + 1) for i in range(len(p))], hovertext=hover, hoverinfo="text",
-                    textposition="top center", name="nodes", marker=dict(size=4, color="#1f77b4"))
-        )
+            _points(go, doc[name]["position"], mode="markers+text", text=[name], textposition="bottom center",
+                    name=name, marker=dict(size=6, color=color))
+        )  # fmt: skip
+    nodes = doc.get("nodes") or []
+    if nodes:
+        hover = [f"node {i + 1}<br>rpy {n['rpy_deg']} deg<br>joints {n['joints_deg']} deg" for i, n in enumerate(nodes)]
+        traces.append(
+            _points(go, [n["position"] for n in nodes], mode="markers+text", text=[str(i + 1) for i in range(len(nodes))],
+                    textposition="top center", hovertext=hover, hoverinfo="text", name="nodes",
+                    marker=dict(size=4, color="#1f77b4"))
+        )  # fmt: skip
     blocked = (doc.get("error") or {}).get("blocked") or []
     if blocked:
-        p = np.array([b["position"] for b in blocked], float)
-        hover = [f"blocked {b['position']}<br>" + "<br>".join(f"{k} x{v}" for k, v in b.get("reasons", {}).items()) for b in blocked]
+        hover = [
+            f"blocked {b['position']}<br>" + "<br>".join(f"{k} x{v}" for k, v in b.get("reasons", {}).items())
+            for b in blocked
+        ]
         traces.append(
-            _points(go, p, mode="markers", hovertext=hover, hoverinfo="text", name="blocked nodes",
-                    marker=dict(size=6, color="#d62728", symbol="x"))
-        )
-    frames: list[Any] = []
-    sliders: list[dict[str, Any]] = []
-    menus: list[dict[str, Any]] = []
+            _points(go, [b["position"] for b in blocked], mode="markers", hovertext=hover, hoverinfo="text",
+                    name="blocked nodes", marker=dict(size=6, color="#d62728", symbol="x"))
+        )  # fmt: skip
+    return traces
+
+
+def _animate(ms: int) -> dict[str, Any]:
+    """Arguments of ``Plotly.animate`` for frames of ``ms`` milliseconds (3D needs ``redraw``)."""
+    return dict(frame=dict(duration=ms, redraw=True), mode="immediate", transition=dict(duration=0))
+
+
+def _arm_animation(go: Any, doc: dict[str, Any], scene: Scene | None, max_frames: int, first: int) -> Any:
+    """``(traces, frames, sliders, menus)``: the tool path, the arm and the tool point (trace indices
+    ``first``, ``first + 1``, ``first + 2``), the frames that move the last two, the slider and the
+    Play/Pause buttons."""
+    robot = _robot(doc, scene)
+    q = np.array([s["joints_deg"] for s in doc["trajectory"]], float)
+    tool = robot.fk(q)[:, :3, 3]
+    idx, labels, frame_ms = _frame_samples(doc, max_frames)
+    caps = robot.capsules(q[idx], doc["robot"]["collision_model"], doc["robot"]["safety_factor"])
+    verts, faces = _capsule_mesh(caps["a"], caps["b"], caps["radius"])
+    traces = [
+        _points(go, tool, mode="lines", name="tool path", line=dict(color="#1f77b4", width=4)),
+        _mesh(go, verts[0], faces, color=_ARM_COLOR, name="arm (capsules)", showlegend=True, hoverinfo="skip"),
+        _points(go, tool[idx[0]], mode="markers", name="tool", marker=dict(size=5, color="black")),
+    ]
+    frames = []
+    for v, i, label in zip(verts.astype(np.float32), idx, labels):
+        data = [go.Mesh3d(x=v[:, 0], y=v[:, 1], z=v[:, 2]), go.Scatter3d(x=tool[i, :1], y=tool[i, 1:2], z=tool[i, 2:])]
+        frames.append(go.Frame(name=label, data=data, traces=[first + 1, first + 2]))
+    steps = [dict(label=f.name, method="animate", args=[[f.name], _animate(0)]) for f in frames]
+    sliders = [dict(active=0, currentvalue=dict(prefix=""), pad=dict(t=30), steps=steps)]
+    buttons = [
+        dict(label="Play", method="animate", args=[None, {**_animate(frame_ms), "fromcurrent": True}]),
+        dict(label="Pause", method="animate", args=[[None], _animate(0)]),
+    ]
+    menus = [
+        dict(type="buttons", showactive=False, x=0.0, y=0.0, xanchor="right", yanchor="top", pad=dict(t=30, r=10),
+             buttons=buttons)
+    ]  # fmt: skip
+    return traces, frames, sliders, menus
+
+
+def _title(doc: dict[str, Any]) -> str:
+    m = doc.get("metrics") or {}
+    if doc.get("status", "ok") != "ok":
+        return f"{doc.get('scene', 'plan')}: planning failed ({(doc.get('error') or {}).get('kind', '?')})"
+    duration = f", {m['duration_s']:.2f} s" if m.get("duration_s") is not None else ""
+    return f"{doc.get('scene', 'plan')}: {m['path_length_m']:.2f} m, {len(doc['nodes'])} nodes{duration}"
+
+
+def figure(
+    plan: Plan | PlanningError | dict[str, Any] | str | os.PathLike[str],
+    scene: Scene | None = None,
+    max_frames: int = MAX_FRAMES,
+) -> Any:
+    """The animated Plotly figure of a plan (what ``show`` opens and ``to_html`` writes).
+
+    ``plan`` is an ``rpp.Plan``, an ``rpp.PlanningError`` (a failed plan: obstacles, start, target
+    and its blocked nodes, no arm), the plan document as a dict or JSON text, or a plan JSON file.
+    ``scene`` gives the exact arm (needed only for robots the document's DH block does not
+    describe, such as URDF arms); by default the arm is rebuilt from the document.
+    """
+    go = _plotly()
+    doc = _document(plan)
+    traces = _scene_traces(go, doc)
+    frames, sliders, menus = [], [], []
     if doc.get("trajectory"):
-        robot = _robot(doc, scene)
-        q = np.array([s["joints_deg"] for s in doc["trajectory"]], float)
-        tool = robot.fk(q)[:, :3, 3]
-        traces.append(_points(go, tool, mode="lines", name="tool path", line=dict(color="#1f77b4", width=4)))
-        idx, labels, frame_ms = _frame_samples(doc, max_frames)
-        caps = robot.capsules(q[idx], doc["robot"]["collision_model"], doc["robot"]["safety_factor"])
-        verts, faces = _capsule_mesh(caps["a"], caps["b"], caps["radius"])
-        arm = len(traces)
-        traces.append(_mesh(go, verts[0], faces, color=_ARM_COLOR, name="arm (capsules)", showlegend=True, hoverinfo="skip"))
-        traces.append(_points(go, tool[idx[0]], mode="markers", name="tool", marker=dict(size=5, color="black")))
-        for f, (i, label) in enumerate(zip(idx, labels)):
-            v = verts[f].astype(np.float32)
-            data = [go.Mesh3d(x=v[:, 0], y=v[:, 1], z=v[:, 2]), go.Scatter3d(x=tool[i, :1], y=tool[i, 1:2], z=tool[i, 2:])]
-            frames.append(go.Frame(name=label, data=data, traces=[arm, arm + 1]))
-        step = lambda ms: dict(frame=dict(duration=ms, redraw=True), mode="immediate", transition=dict(duration=0))  # noqa: E731
-        sliders = [dict(active=0, currentvalue=dict(prefix="t = " if frame_ms != UNTIMED_FRAME_MS else ""), pad=dict(t=30),
-                        steps=[dict(label=fr.name, method="animate", args=[[fr.name], step(0)]) for fr in frames])]
-        menus = [dict(type="buttons", showactive=False, x=0.0, y=0.0, xanchor="right", yanchor="top", pad=dict(t=30, r=10),
-                      buttons=[dict(label="Play", method="animate", args=[None, {**step(frame_ms), "fromcurrent": True}]),
-                               dict(label="Pause", method="animate", args=[[None], step(0)])])]
-    status = doc.get("status", "ok")
-    title = f"{doc.get('scene', 'plan')}: " + (
-        f"{doc['metrics']['path_length_m']:.2f} m, {len(nodes)} nodes"
-        + (f", {doc['metrics']['duration_s']:.2f} s" if doc["metrics"].get("duration_s") is not None else "")
-        if status == "ok"
-        else f"planning failed ({(doc.get('error') or {}).get('kind', '?')})"
-    )
+        arm, frames, sliders, menus = _arm_animation(go, doc, scene, max_frames, len(traces))
+        traces += arm
     fig = go.Figure(data=traces, frames=frames)
     fig.update_layout(
-        title=title,
+        title=_title(doc),
         scene=dict(aspectmode="data", xaxis_title="x (m)", yaxis_title="y (m)", zaxis_title="z (m)"),
         sliders=sliders,
         updatemenus=menus,
@@ -320,7 +356,11 @@ def figure(plan: Plan | PlanningError | dict[str, Any] | str | os.PathLike[str],
     return fig
 
 
-def show(plan: Plan | PlanningError | dict[str, Any] | str | os.PathLike[str], scene: Scene | None = None, max_frames: int = MAX_FRAMES) -> Any:
+def show(
+    plan: Plan | PlanningError | dict[str, Any] | str | os.PathLike[str],
+    scene: Scene | None = None,
+    max_frames: int = MAX_FRAMES,
+) -> Any:
     """Opens the live view of a plan (a browser tab, or inline in a notebook) and returns the figure.
 
     Arguments as :func:`figure`; drag to turn the view, Play or the slider to move the arm.
@@ -370,7 +410,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except (OSError, ValueError, KeyError, TypeError) as e:
-        print(f"error: {args[0]}: cannot draw the plan: {e!r}" if isinstance(e, KeyError) else f"error: {e}", file=sys.stderr)
+        print(
+            f"error: {args[0]}: cannot draw the plan: {e!r}" if isinstance(e, KeyError) else f"error: {e}",
+            file=sys.stderr,
+        )
         return 2
     return 0
 
