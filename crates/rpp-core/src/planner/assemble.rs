@@ -20,8 +20,12 @@ pub(crate) fn header(problem: &Problem, direction: &Direction) -> PlanHeader {
     PlanHeader {
         scene: scene.name.clone(),
         mode: scene.mode,
-        start: StartInfo { position: scene.start, rpy_deg: (scene.mode == Mode::Fp).then_some(scene.start_rpy_deg) },
-        target: TargetInfo { position: scene.target, rpy_deg: scene.target_rpy_deg },
+        start: StartInfo {
+            position: scene.start,
+            rpy_deg: (scene.mode == Mode::Fp).then_some(scene.start_rpy_deg),
+            anchor: None,
+        },
+        target: TargetInfo { position: scene.target, rpy_deg: scene.target_rpy_deg, anchor: None },
         robot: RobotInfo {
             self_collision_exempt: problem.checker().self_collision().then(|| {
                 problem.checker().self_collision_exempt().iter().map(|(a, b)| [a.to_string(), b.to_string()]).collect()
