@@ -34,7 +34,9 @@ from test_plan_checker import (  # noqa: E402
 
 DIGESTS = Path(__file__).resolve().parent / "data" / "plan_digests.json"
 #: Overrides that keep the paper's algorithm where a newer default differs: SPEC §8.5 certifies the
-#: motion between samples and tests self-collision by default; the paper checks samples only.
+#: motion between samples and tests self-collision by default; the paper checks samples only. SPEC
+#: §8.4 scales the default `singularity_eps` with the arm (1e-3 stays for the paper arm; the
+#: ur5e/puma scenes would move).
 PINNED: list[str] = [
     "--set",
     "planner.motion_check=sampled",
@@ -43,6 +45,8 @@ PINNED: list[str] = [
     # SPEC §8.1 made Phase 2 `global` the default; the guard pins greedy (Algorithm 1).
     "--set",
     "planner.phase2=greedy",
+    "--set",
+    "planner.singularity_eps=0.001",
 ]
 
 #: Fields SPEC §8.8 adds to the plan document that only state the settings (the pinned ones above):

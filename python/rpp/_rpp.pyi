@@ -113,6 +113,22 @@ class Robot:
         name: str = "custom",
         link_radii: Sequence[float] | None = None,
     ) -> Robot: ...
+    @staticmethod
+    def from_urdf(
+        path: str | PathLike[str],
+        base_link: str,
+        tip_link: str,
+        base: _ArrayLike | None = None,
+        tool: _ArrayLike | None = None,
+    ) -> Robot:
+        """The chain from `base_link` to `tip_link` of a URDF file (SPEC §8.4), mounted at `base`
+        (4x4 world pose of `base_link`) with `tool` (4x4 `tip_link` -> TCP)."""
+    @property
+    def base(self) -> _FloatArray:
+        """World pose of frame 0, (4, 4)."""
+    @property
+    def tool(self) -> _FloatArray:
+        """Flange (frame 6) -> tool centre point, (4, 4)."""
     @property
     def name(self) -> str: ...
     @property

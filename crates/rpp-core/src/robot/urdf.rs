@@ -620,6 +620,42 @@ pub fn robot_from_urdf_file(
     Ok((robot, dh, chain))
 }
 
+/// The robot of the chain from `base_link` to `tip_link` of a URDF file with both conversion
+/// transforms applied (`with_base(dh.base)`, `with_tool(dh.flange)`): its FK is `tip_link`'s pose in
+/// `base_link`, with the URDF's joint values. What `rpp fk/ik --urdf` and Python's
+/// `Robot.from_urdf` use; `base` (world pose of `base_link`) and `tool` (`tip_link` -> TCP) are
+/// composed around it.
+pub fn robot_from_urdf_mounted(
+    path: impl AsRef<Path>,
+    base_link: &str,
+    tip_link: &str,
+    base: Isometry3<f64>,
+    tool: Isometry3<f64>,
+) -> Result<Robot> {
+    let weights = crate::robot::presets::PAPER_WEIGHTS;
+    let file = path.as_ref().display().to_string();
+    let (robot, dh, chain) = robot_from_urdf_file(path, base_link, tip_link, 0.06, weights)?;
+    let velocity = chain.max_velocities();
+    let source = crate::robot::UrdfSource {
+        file,
+        base_link: base_link.to_string(),
+        tip_link: tip_link.to_string(),
+        chain,
+        dh_base: dh.base,
+        dh_flange: dh.flange,
+    };
+    Ok(robot
+        .with_base(base * dh.base)?
+        .with_tool(dh.flange * tool)?
+        .with_dynamic_limits(velocity, [None; 6])?
+        .with_urdf_source(source))
+}
+
+/// [`robot_from_urdf_mounted`] with no base or tool: FK gives `tip_link` in `base_link`.
+pub fn robot_from_urdf_tip(path: impl AsRef<Path>, base_link: &str, tip_link: &str) -> Result<Robot> {
+    robot_from_urdf_mounted(path, base_link, tip_link, Isometry3::identity(), Isometry3::identity())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
