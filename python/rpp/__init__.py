@@ -9,8 +9,9 @@ kinematics and collision model through numpy arrays. Angles are in degrees, leng
 >>> plan.joints.shape[1]
 6
 
-Plotting lives in :mod:`rpp.plot` (``pip install rpp[plot]`` for matplotlib), planning on a Ray
-cluster in :mod:`rpp.distributed` (``pip install rpp[ray]``).
+Plotting lives in :mod:`rpp.plot` (``pip install rpp[plot]`` for matplotlib), the animated 3D viewer
+in :mod:`rpp.viz` (``pip install rpp[viz]`` for Plotly), planning on a Ray cluster in
+:mod:`rpp.distributed` (``pip install rpp[ray]``).
 """
 
 from rpp._rpp import (

@@ -8,6 +8,7 @@ pub mod generate;
 pub mod ik;
 pub mod paper;
 pub mod plan;
+pub mod view;
 
 use rpp_core::plan::clean;
 use rpp_core::Robot;
