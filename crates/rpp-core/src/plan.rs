@@ -65,7 +65,7 @@ pub struct RobotInfo {
 }
 
 /// A rigid transform as files give it: position (m) and SPEC §2 RPY (degrees).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FrameInfo {
     /// Metres.
     pub position: [f64; 3],
@@ -82,7 +82,7 @@ impl FrameInfo {
 }
 
 /// One moving joint of a URDF chain, fixed joints folded in (`robot::urdf::UrdfJoint`).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct UrdfJointInfo {
     /// URDF joint name.
     pub name: String,
@@ -93,7 +93,7 @@ pub struct UrdfJointInfo {
 }
 
 /// The URDF block of the robot (SPEC §8.4).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct UrdfInfo {
     /// The file as the scene names it.
     pub file: String,
