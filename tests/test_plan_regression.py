@@ -72,7 +72,7 @@ def cases() -> list[tuple[str, str | None, dict | None, list[str]]]:
 #: Fields SPEC §8.6 adds to every plan (the timing of the trajectory and the limits it used). The
 #: digests were recorded before timing existed; the geometry they pin does not depend on it.
 TIMING_FIELDS = {"t_s", "duration_s", "max_velocity_ratio", "max_acceleration_ratio",
-                 "max_velocity_deg_s", "max_acceleration_deg_s2"}
+                 "max_velocity_deg_s", "max_acceleration_deg_s2", "velocity_deg_s", "acceleration_deg_s2"}
 
 
 def without_timing(doc):

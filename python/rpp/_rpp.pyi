@@ -209,6 +209,12 @@ class Plan:
     def times(self) -> _FloatArray:
         """Time of each trajectory sample, ``(m,)`` seconds (SPEC §8.6)."""
     @property
+    def velocities(self) -> _FloatArray:
+        """Joint velocities at each trajectory sample, ``(m, 6)`` deg/s (the core's timing)."""
+    @property
+    def accelerations(self) -> _FloatArray:
+        """Joint accelerations at each trajectory sample, ``(m, 6)`` deg/s² (the core's timing)."""
+    @property
     def metrics(self) -> dict[str, Any]: ...
     @property
     def learning_curve(self) -> _LearningCurve: ...

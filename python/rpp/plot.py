@@ -22,7 +22,7 @@ from rpp._extras import require
 if TYPE_CHECKING:
     from rpp._rpp import Plan, Robot, Scene
 
-__all__ = ["plot_arm", "plot_joints", "plot_path"]
+__all__ = ["plot_accelerations", "plot_arm", "plot_joints", "plot_path", "plot_velocities"]
 
 
 def _pyplot() -> Any:
@@ -144,6 +144,39 @@ def plot_joints(plan: Plan, ax: Any = None) -> Any:
     ax.set_ylabel("joint angle (deg)")
     ax.legend(ncol=3, fontsize="small")
     return ax
+
+
+def _plot_timed(plan: Plan, values: np.ndarray, limit_key: str, ylabel: str, title: str, ax: Any) -> Any:
+    """One line per joint of ``values`` (m, 6) against ``plan.times``, then the joint's limit
+    ``±robot[limit_key][j]`` as two dashed lines of the same colour (2 per joint)."""
+    if ax is None:
+        ax = _pyplot().figure().add_subplot()
+    limits = json.loads(plan.to_json())["robot"][limit_key]
+    t = plan.times
+    for j in range(6):
+        (line,) = ax.plot(t, values[:, j], label=f"θ{j + 1}")
+        for sign in (1.0, -1.0):
+            ax.axhline(sign * limits[j], color=line.get_color(), ls="--", lw=0.8,
+                       label=f"θ{j + 1} limit ±{limits[j]:g}" if sign > 0 else None)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(ncol=3, fontsize="x-small")
+    return ax
+
+
+def plot_velocities(plan: Plan, ax: Any = None) -> Any:
+    """Joint velocities (deg/s, ``plan.velocities``) over time (``plan.times``), each joint's
+    ``±max_velocity_deg_s`` dashed: 6 data lines, then 12 limit lines."""
+    return _plot_timed(plan, plan.velocities, "max_velocity_deg_s", "joint velocity (deg/s)",
+                       "Joint velocities and limits", ax)
+
+
+def plot_accelerations(plan: Plan, ax: Any = None) -> Any:
+    """Joint accelerations (deg/s², ``plan.accelerations``) over time, each joint's
+    ``±max_acceleration_deg_s2`` dashed: 6 data lines, then 12 limit lines."""
+    return _plot_timed(plan, plan.accelerations, "max_acceleration_deg_s2", "joint acceleration (deg/s²)",
+                       "Joint accelerations and limits", ax)
 
 
 def plot_arm(plan: Plan, robot: Robot, ax: Any = None, every: int = 1) -> Any:

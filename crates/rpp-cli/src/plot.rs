@@ -49,17 +49,19 @@ const TARGET_COLOUR: RGBColor = RGBColor(230, 120, 0);
 const OBSTACLE_COLOUR: RGBColor = RGBColor(200, 30, 30);
 const FONT: &str = "sans-serif";
 
-/// Writes `learning.svg`, `path3d.svg`, `joints.svg` and `arm.svg` into `dir` (created if missing);
-/// returns the paths written.
+/// Writes `learning.svg`, `path3d.svg`, `joints.svg`, `arm.svg`, `velocity.svg` and
+/// `acceleration.svg` into `dir` (created if missing); returns the paths written.
 pub fn write_all(dir: &Path, problem: &Problem, plan: &Plan) -> CliResult<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).map_err(|e| CliError::output(dir, e))?;
     let data = PlotData::new(problem, plan);
     type Figure = fn(&Area, &PlotData) -> DrawResult;
-    let figures: [(&str, (u32, u32), Figure); 4] = [
+    let figures: [(&str, (u32, u32), Figure); 6] = [
         ("learning.svg", (960, 560), learning),
         ("path3d.svg", (900, 800), path3d),
         ("joints.svg", (960, 560), joints),
         ("arm.svg", (900, 800), arm),
+        ("velocity.svg", (960, 560), velocity),
+        ("acceleration.svg", (960, 560), acceleration),
     ];
     let mut written = Vec::new();
     for (name, size, draw) in figures {
@@ -514,6 +516,82 @@ fn joints(root: &Area, d: &PlotData) -> DrawResult {
         legend_area.draw(&PathElement::new(vec![(8, y), (36, y)], *style))?;
         legend_area.draw(&Text::new(label.as_str(), (44, y), font.clone()))?;
     }
+    Ok(())
+}
+
+/// Joint velocities over time (SPEC §8.6), each joint's `±max_velocity_deg_s` dashed.
+fn velocity(root: &Area, d: &PlotData) -> DrawResult {
+    let values: Vec<Option<[f64; 6]>> = d.plan.trajectory.iter().map(|s| s.velocity_deg_s).collect();
+    let limits = d.plan.header.robot.max_velocity_deg_s;
+    timed_figure(root, d, &values, limits, ("Joint velocities over time", "joint velocity (deg/s)", "deg/s"))
+}
+
+/// Joint accelerations over time (SPEC §8.6), each joint's `±max_acceleration_deg_s2` dashed.
+fn acceleration(root: &Area, d: &PlotData) -> DrawResult {
+    let values: Vec<Option<[f64; 6]>> = d.plan.trajectory.iter().map(|s| s.acceleration_deg_s2).collect();
+    let limits = d.plan.header.robot.max_acceleration_deg_s2;
+    timed_figure(root, d, &values, limits, ("Joint accelerations over time", "joint acceleration (deg/s²)", "deg/s²"))
+}
+
+/// One line per joint of `values` (the core's timing, at each sample's `t_s`) against time, and
+/// the joint's limit `±limits[j]` as two dashed lines of its colour. `(title, y label, unit)`.
+fn timed_figure(
+    root: &Area,
+    d: &PlotData,
+    values: &[Option<[f64; 6]>],
+    limits: [f64; 6],
+    (title, ydesc, unit): (&str, &str, &str),
+) -> DrawResult {
+    root.fill(&WHITE)?;
+    let traj = &d.plan.trajectory;
+    let pts: Option<Vec<(f64, [f64; 6])>> = traj.iter().zip(values).map(|(s, v)| Some((s.t_s?, (*v)?))).collect();
+    let pts = match pts {
+        Some(p) if !p.is_empty() => p,
+        _ => {
+            let (w, h) = root.dim_in_pixel();
+            let style = TextStyle::from((FONT, 24).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
+            root.draw(&Text::new("the plan is untimed", (w as i32 / 2, h as i32 / 2), style))?;
+            return Ok(());
+        }
+    };
+    let tmax = pts.last().map_or(1.0, |p| p.0).max(1e-9);
+    let top = pts.iter().flat_map(|p| p.1).chain(limits).fold(0.0f64, |m, v| m.max(v.abs())).max(1e-9) * 1.1;
+    let body = root.titled(title, (FONT, 24))?;
+    let (w_px, _) = body.dim_in_pixel();
+    let (plot_area, legend_area) = body.split_horizontally(w_px.saturating_sub(250));
+    let mut chart = ChartBuilder::on(&plot_area)
+        .margin(15)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0f64..tmax, -top..top)?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_desc("time (s)")
+        .y_desc(ydesc)
+        .axis_desc_style((FONT, 18))
+        .label_style((FONT, 14))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
+    let mut entries = Vec::new();
+    for (j, colour) in JOINT_COLOURS.iter().enumerate() {
+        let style = ShapeStyle::from(colour).stroke_width(2);
+        chart.draw_series(LineSeries::new(pts.iter().map(|(t, v)| (*t, v[j])), style))?;
+        let limit_style = ShapeStyle::from(&colour.mix(0.8)).stroke_width(1);
+        for sign in [1.0, -1.0] {
+            let y = sign * limits[j];
+            chart.draw_series(DashedLineSeries::new([(0.0, y), (tmax, y)], 6, 4, limit_style))?;
+        }
+        entries.push((format!("joint {}, limit ±{} {unit}", j + 1, limits[j]), style));
+    }
+    let font = TextStyle::from((FONT, 15).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
+    for (i, (label, style)) in entries.iter().enumerate() {
+        let y = 40 + 26 * i as i32;
+        legend_area.draw(&PathElement::new(vec![(8, y), (36, y)], *style))?;
+        legend_area.draw(&Text::new(label.as_str(), (44, y), font.clone()))?;
+    }
+    let y = 40 + 26 * entries.len() as i32;
+    legend_area.draw(&Text::new("dashed: ±limit of each joint", (8, y), font))?;
     Ok(())
 }
 

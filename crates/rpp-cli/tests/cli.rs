@@ -226,6 +226,22 @@ fn plan_writes_json_csv_and_figures() {
         assert_eq!(t.matches("<text").count(), t.matches("</text>").count(), "{name}");
         assert!(t.contains(must), "{name} lacks `{must}`");
     }
+    // SPEC §8.6 figures: velocity and acceleration over time, each joint's limit named and drawn
+    // (a dashed line is many short segments at y = ±limit, far more elements than the 6 curves).
+    for (name, key, must) in [
+        ("velocity.svg", "max_velocity_deg_s", "joint velocity (deg/s)"),
+        ("acceleration.svg", "max_acceleration_deg_s2", "joint acceleration (deg/s²)"),
+    ] {
+        let svg = std::fs::read_to_string(svg_dir.join(name)).unwrap();
+        let t = svg.trim();
+        assert!(t.starts_with("<svg") && t.ends_with("</svg>"), "{name}");
+        assert!(t.contains(must) && t.contains("time (s)"), "{name} lacks its axes");
+        for (j, limit) in floats(&plan["robot"][key]).iter().enumerate() {
+            let label = format!("joint {}, limit ±{limit} ", j + 1);
+            assert!(t.contains(&label), "{name} lacks `{label}`");
+        }
+        assert!(t.matches("<polyline").count() + t.matches("<line").count() > 6 + 12, "{name}: limit lines");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -360,6 +360,14 @@ pub struct Sample {
     /// the last. `None` (omitted) only if the timing failed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub t_s: Option<f64>,
+    /// Joint velocities at `t_s`, deg/s, from the same timing (`q̇ = f'(s) ṡ`, exact on the timed
+    /// path, not a finite difference). `None` (omitted) when `t_s` is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_deg_s: Option<[f64; 6]>,
+    /// Joint accelerations at `t_s`, deg/s² (`q̈ = f'(s) s̈ + f''(s) ṡ²`; `s̈` is piecewise constant
+    /// and this is the value of the piece that starts at or before `t_s`). `None` when `t_s` is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub acceleration_deg_s2: Option<[f64; 6]>,
 }
 
 /// How far the reached pose is from the target.

@@ -88,6 +88,24 @@ impl PyPlan {
         Array1::from_vec(t).into_pyarray(py)
     }
 
+    /// Joint velocities at each trajectory sample `(m, 6)`, deg/s, from the core's timing
+    /// (`velocity_deg_s` of the plan JSON); NaN if the plan is untimed.
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let v: Vec<[f64; 6]> =
+            self.inner.trajectory.iter().map(|s| s.velocity_deg_s.unwrap_or([f64::NAN; 6])).collect();
+        rows6(&v).into_pyarray(py)
+    }
+
+    /// Joint accelerations at each trajectory sample `(m, 6)`, deg/s², from the core's timing
+    /// (`acceleration_deg_s2` of the plan JSON); NaN if the plan is untimed.
+    #[getter]
+    fn accelerations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let a: Vec<[f64; 6]> =
+            self.inner.trajectory.iter().map(|s| s.acceleration_deg_s2.unwrap_or([f64::NAN; 6])).collect();
+        rows6(&a).into_pyarray(py)
+    }
+
     /// The metrics block of the plan JSON (SPEC §7) as a dict.
     #[getter]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {

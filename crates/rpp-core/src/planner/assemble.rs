@@ -123,7 +123,17 @@ pub(crate) fn build_plan(
         .enumerate()
         .flat_map(|(k, seg)| seg.iter().map(move |q| (k, q)))
         .enumerate()
-        .map(|(i, (k, q))| Sample { segment: k, joints_deg: joints_to_deg(q), t_s: times.map(|t| t[i]) })
+        .map(|(i, (k, q))| {
+            let t_s = times.map(|t| t[i]);
+            let (qd, qdd) = match (&timed, t_s) {
+                (Some(timed), Some(t)) => {
+                    let (_, qd, qdd) = timed.sample(t);
+                    (Some(qd.map(|x| clean(x.to_degrees()))), Some(qdd.map(|x| clean(x.to_degrees()))))
+                }
+                _ => (None, None),
+            };
+            Sample { segment: k, joints_deg: joints_to_deg(q), t_s, velocity_deg_s: qd, acceleration_deg_s2: qdd }
+        })
         .collect();
     if let Some(t) = &timed {
         metrics.duration_s = Some(t.duration());
