@@ -18,7 +18,8 @@
 //!
 //! **Limits.** The integration chooses each step's path acceleration at the step's start (as the
 //! paper does); on a blend `f'` turns during the step, so the joint acceleration at its end can be
-//! off by about the turn (≤ 2.5e-4 rad per step, see `MAX_TURN_PER_STEP`). After integration the
+//! off by about the turn (≤ 1e-3 rad per step, see `MAX_TURN_PER_STEP`; an iterated corrector
+//! re-chooses it so that the step's end is within the bounds too). After integration the
 //! trajectory is checked at five points of every step, and if any ratio exceeds 1 the whole
 //! trajectory is slowed uniformly in time by the factor that brings the worst ratio to 1
 //! ([`Timed::time_stretch`]); straight segments need no stretch. The reported
@@ -27,8 +28,9 @@
 //!
 //! **Cost.** Proportional to the number of integration steps: about `duration / time_step` on
 //! straight stretches, more on blends (where the step is shortened to bound the tangent's turn).
-//! A 200-sample smooth trajectory of 1.7 s takes tens of milliseconds (`benches/timing.rs`); the
-//! limit curves are re-evaluated at every step and not yet cached.
+//! A 200-sample smooth trajectory of 1.7 s takes about 7 ms, 1,000 samples about 29 ms
+//! (`benches/timing.rs`, a shared 2-core machine); the path derivatives of the last point are
+//! memoised, the limit curves are not cached per segment.
 
 mod path;
 mod phase_plane;

@@ -11,6 +11,7 @@
 //! jumps.
 
 use super::path::{Path, Segment, Shape, Q};
+use std::cell::Cell;
 
 /// `|f'ᵢ|` at or below this counts as zero (the joint does not move along the path there; it is
 /// bounded only through the acceleration limit curve's `√(q̈maxᵢ / |f''ᵢ|)` term).
@@ -19,9 +20,15 @@ const ZERO_DERIV: f64 = 1e-12;
 /// Largest rotation of the tangent (radians) along an arc within one integration step. The paper
 /// integrates with a fixed time step; on a blend of radius `r` a step of `ṡ Δt` turns `f'` by
 /// `ṡ Δt / r`, and the acceleration chosen at the start of the step is off by about that fraction
-/// at its end. Capping the turn keeps that error to a few 1e-3 of the limit on tight blends
-/// (measured: the uniform stretch that absorbs it is ≤ 1.004 on the test suite's random paths).
-const MAX_TURN_PER_STEP: f64 = 2.5e-4;
+/// at its end. The iterated corrector makes each step feasible at its end too, which leaves mostly
+/// the error of riding the limit curve by chords; capping the turn keeps that to about 1e-2 of the
+/// limit (measured: the uniform stretch that absorbs it is ≤ 1.013 on the test suite's random
+/// paths, ≤ 1.0015 on the dense benchmark path; it was 2.5e-4 rad, 4× more steps, stretch ≤ 1.004).
+const MAX_TURN_PER_STEP: f64 = 1e-3;
+
+/// Passes of the step corrector (the bound re-evaluated at the other end of the step); the
+/// fixed point is reached in one or two on every path of the tests.
+const CORRECTOR_PASSES: usize = 4;
 
 /// Upper bound on integration steps for one path (a guard against a runaway, never reached by a
 /// sane input: 10⁸ steps of the default 1 ms is a day of motion).
@@ -66,20 +73,37 @@ pub(crate) struct Plane<'a> {
     dt: f64,
     fallbacks: usize,
     steps: usize,
+    /// The last `(segment, s, f', f'')` evaluated (see [`Plane::derivs`]).
+    memo: Cell<Option<(usize, f64, Q, Q)>>,
 }
 
 impl<'a> Plane<'a> {
     pub fn new(path: &'a Path, vmax: Q, amax: Q, dt: f64) -> Self {
-        Plane { path, vmax, amax, dt, fallbacks: 0, steps: 0 }
+        Plane { path, vmax, amax, dt, fallbacks: 0, steps: 0, memo: Cell::new(None) }
     }
 
     fn seg(&self, k: usize) -> &Segment {
         &self.path.segments[k]
     }
 
+    /// `(f'(s), f''(s))` on segment `k`, remembering the last evaluation: an integration step
+    /// asks for the same point several times (bounds, corrector, limit curve, the next step's
+    /// start), and on an arc each evaluation costs a `sin_cos`. Bit-identical to
+    /// [`Segment::derivs`].
+    fn derivs(&self, k: usize, s: f64) -> (Q, Q) {
+        if let Some((mk, ms, d1, d2)) = self.memo.get() {
+            if mk == k && ms.to_bits() == s.to_bits() {
+                return (d1, d2);
+            }
+        }
+        let (d1, d2) = self.seg(k).derivs(s);
+        self.memo.set(Some((k, s, d1, d2)));
+        (d1, d2)
+    }
+
     /// `(s̈_min, s̈_max)` at `(s, ṡ)` on segment `k` (§IV-B, the joint-wise intervals intersected).
     fn acc_bounds(&self, k: usize, s: f64, v: f64) -> (f64, f64) {
-        let (d1, d2) = self.seg(k).derivs(s);
+        let (d1, d2) = self.derivs(k, s);
         let v2 = v * v;
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for j in 0..6 {
@@ -98,23 +122,36 @@ impl<'a> Plane<'a> {
     /// `√((q̈maxᵢ/|f'ᵢ| + q̈maxⱼ/|f'ⱼ|) / |f''ᵢ/f'ᵢ − f''ⱼ/f'ⱼ|)` and, for joints with `f'ᵢ = 0`,
     /// of `√(q̈maxᵢ / |f''ᵢ|)`, from `f'(s)`, `f''(s)`. Infinite on a straight segment (`f'' = 0`).
     fn alc_of(&self, d1: &Q, d2: &Q) -> f64 {
-        let mut m = f64::INFINITY;
+        // The minimum is taken over the squares and one square root taken at the end: √ is
+        // monotone and correctly rounded, so this is bit-identical to the minimum of the roots.
+        // The ratios f''ᵢ/f'ᵢ and weights q̈maxᵢ/|f'ᵢ| are computed once per joint.
+        let mut r = [0.0; 6];
+        let mut w = [0.0; 6];
+        let mut moving = [false; 6];
+        let mut m2 = f64::INFINITY;
         for i in 0..6 {
             if d1[i].abs() > ZERO_DERIV {
-                let (ri, wi) = (d2[i] / d1[i], self.amax[i] / d1[i].abs());
-                for j in i + 1..6 {
-                    if d1[j].abs() > ZERO_DERIV {
-                        let a = (ri - d2[j] / d1[j]).abs();
-                        if a > 0.0 {
-                            m = m.min(((wi + self.amax[j] / d1[j].abs()) / a).sqrt());
-                        }
-                    }
-                }
+                moving[i] = true;
+                r[i] = d2[i] / d1[i];
+                w[i] = self.amax[i] / d1[i].abs();
             } else if d2[i] != 0.0 {
-                m = m.min((self.amax[i] / d2[i].abs()).sqrt());
+                m2 = m2.min(self.amax[i] / d2[i].abs());
             }
         }
-        m
+        for i in 0..6 {
+            if !moving[i] {
+                continue;
+            }
+            for j in i + 1..6 {
+                if moving[j] {
+                    let a = (r[i] - r[j]).abs();
+                    if a > 0.0 {
+                        m2 = m2.min((w[i] + w[j]) / a);
+                    }
+                }
+            }
+        }
+        m2.sqrt()
     }
 
     /// Velocity limit curve `ṡ_max_vel(s) = minᵢ q̇maxᵢ / |f'ᵢ(s)|` from `f'(s)` (§IV-C).
@@ -128,9 +165,8 @@ impl<'a> Plane<'a> {
 
     /// The limit curve `min(ṡ_max_acc, ṡ_max_vel)` on segment `k`.
     fn mvc(&self, k: usize, s: f64) -> f64 {
-        let seg = self.seg(k);
-        let (d1, d2) = seg.derivs(s);
-        match seg.shape {
+        let (d1, d2) = self.derivs(k, s);
+        match self.seg(k).shape {
             Shape::Line { .. } => self.vlc_of(&d1),
             Shape::Arc { .. } => self.alc_of(&d1, &d2).min(self.vlc_of(&d1)),
         }
@@ -338,13 +374,21 @@ impl<'a> Plane<'a> {
                 (v1, ds, at_end)
             };
             let (mut v1, mut ds, mut at_end) = take(a);
-            if v1 > 0.0 && !was_first {
-                // Corrector: the bound at the step's end, so the piece is feasible at both ends
-                // (the error left is second order in the step, not first).
-                let (_, hi1) = self.acc_bounds(k, if at_end { end } else { s + ds }, v1);
-                if hi1 < a && hi1 >= lo {
-                    a = hi1;
-                    (v1, ds, at_end) = take(a);
+            if !was_first {
+                // Corrector: the bound at the step's end, iterated to its fixed point (each pass
+                // only lowers `a`), so the piece is feasible at both ends and the error left
+                // inside the step is second order in the step, not first.
+                for _ in 0..CORRECTOR_PASSES {
+                    if !(v1 > 0.0) {
+                        break;
+                    }
+                    let (_, hi1) = self.acc_bounds(k, if at_end { end } else { s + ds }, v1);
+                    if hi1 < a && hi1 >= lo {
+                        a = hi1;
+                        (v1, ds, at_end) = take(a);
+                    } else {
+                        break;
+                    }
                 }
             }
             if v1.is_nan() || v1 <= 0.0 || ds.is_nan() || ds <= 0.0 {
@@ -431,13 +475,19 @@ impl<'a> Plane<'a> {
             let mut a = if first { acc } else { lo.min(hi) };
             let dt = self.step(k, v);
             if !first {
-                // Corrector, as in forward integration: the bound at the step's start.
-                let v0 = v - dt * a;
-                let s0 = (s - 0.5 * dt * (v + v0)).max(seg_start);
-                if v0 > 0.0 {
+                // Corrector, as in forward integration: the bound at the step's start, iterated
+                // (each pass only raises `a`).
+                for _ in 0..CORRECTOR_PASSES {
+                    let v0 = v - dt * a;
+                    let s0 = (s - 0.5 * dt * (v + v0)).max(seg_start);
+                    if !(v0 > 0.0) {
+                        break;
+                    }
                     let (lo0, _) = self.acc_bounds(k, s0, v0);
                     if lo0 > a && lo0 <= hi {
                         a = lo0;
+                    } else {
+                        break;
                     }
                 }
             }
