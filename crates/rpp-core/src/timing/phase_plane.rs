@@ -20,11 +20,17 @@ const ZERO_DERIV: f64 = 1e-12;
 /// Largest rotation of the tangent (radians) along an arc within one integration step. The paper
 /// integrates with a fixed time step; on a blend of radius `r` a step of `ṡ Δt` turns `f'` by
 /// `ṡ Δt / r`, and the acceleration chosen at the start of the step is off by about that fraction
-/// at its end. The iterated corrector makes each step feasible at its end too, which leaves mostly
-/// the error of riding the limit curve by chords; capping the turn keeps that to about 1e-2 of the
-/// limit (measured: the uniform stretch that absorbs it is ≤ 1.013 on the test suite's random
-/// paths, ≤ 1.0015 on the dense benchmark path; it was 2.5e-4 rad, 4× more steps, stretch ≤ 1.004).
+/// at its end. The iterated corrector makes every later step of a curve feasible at its other end
+/// too, leaving an error second order in the step; the first step of a curve (prescribed
+/// acceleration) keeps the finer [`MAX_TURN_FIRST_STEP`]. Measured: the uniform stretch that
+/// absorbs the rest is ≤ 1.0085 on the test suite's random paths and 1.0004 on the dense benchmark
+/// path (with 2.5e-4 everywhere, 4× the steps: ≤ 1.0032 and 1.0004).
 const MAX_TURN_PER_STEP: f64 = 1e-3;
+
+/// [`MAX_TURN_PER_STEP`] for the first step of a curve (from a switching point or the start): its
+/// acceleration is prescribed (the switching point's) and not corrected, so its error is first
+/// order in the step and it keeps the finer step.
+const MAX_TURN_FIRST_STEP: f64 = 2.5e-4;
 
 /// Passes of the step corrector (the bound re-evaluated at the other end of the step); the
 /// fixed point is reached in one or two on every path of the tests.
@@ -189,10 +195,12 @@ impl<'a> Plane<'a> {
     }
 
     /// The integration step on segment `k` at speed `v`: the option's time step, shortened on an
-    /// arc so the tangent turns by at most [`MAX_TURN_PER_STEP`].
-    fn step(&self, k: usize, v: f64) -> f64 {
+    /// arc so the tangent turns by at most [`MAX_TURN_PER_STEP`] ([`MAX_TURN_FIRST_STEP`] for the
+    /// first step of a curve).
+    fn step(&self, k: usize, v: f64, first: bool) -> f64 {
+        let turn = if first { MAX_TURN_FIRST_STEP } else { MAX_TURN_PER_STEP };
         match self.seg(k).shape {
-            Shape::Arc { radius, .. } if v > 0.0 => self.dt.min(MAX_TURN_PER_STEP * radius / v),
+            Shape::Arc { radius, .. } if v > 0.0 => self.dt.min(turn * radius / v),
             _ => self.dt,
         }
     }
@@ -362,7 +370,7 @@ impl<'a> Plane<'a> {
             let mut a = if first { acc.max(lo.min(hi)).min(hi) } else { hi };
             let was_first = first;
             first = false;
-            let dt = self.step(k, v);
+            let dt = self.step(k, v, was_first);
             let take = |a: f64| {
                 let mut v1 = v + dt * a;
                 let mut ds = 0.5 * dt * (v + v1);
@@ -473,7 +481,7 @@ impl<'a> Plane<'a> {
             let seg_start = self.seg(k).s0;
             let (lo, hi) = self.acc_bounds(k, s, v);
             let mut a = if first { acc } else { lo.min(hi) };
-            let dt = self.step(k, v);
+            let dt = self.step(k, v, first);
             if !first {
                 // Corrector, as in forward integration: the bound at the step's start, iterated
                 // (each pass only raises `a`).
