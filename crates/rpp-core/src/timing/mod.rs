@@ -28,7 +28,7 @@
 //!
 //! **Cost.** Proportional to the number of integration steps: about `duration / time_step` on
 //! straight stretches, more on blends (where the step is shortened to bound the tangent's turn).
-//! A 200-sample smooth trajectory of 1.7 s takes about 7 ms, 1,000 samples about 29 ms
+//! A 200-sample smooth trajectory of 1.7 s takes about 6 ms, 1,000 samples about 30 ms
 //! (`benches/timing.rs`, a shared 2-core machine); the path derivatives of the last point are
 //! memoised, the limit curves are not cached per segment.
 

@@ -387,7 +387,7 @@ impl<'a> Plane<'a> {
                 // only lowers `a`), so the piece is feasible at both ends and the error left
                 // inside the step is second order in the step, not first.
                 for _ in 0..CORRECTOR_PASSES {
-                    if !(v1 > 0.0) {
+                    if v1.is_nan() || v1 <= 0.0 {
                         break;
                     }
                     let (_, hi1) = self.acc_bounds(k, if at_end { end } else { s + ds }, v1);
@@ -488,7 +488,7 @@ impl<'a> Plane<'a> {
                 for _ in 0..CORRECTOR_PASSES {
                     let v0 = v - dt * a;
                     let s0 = (s - 0.5 * dt * (v + v0)).max(seg_start);
-                    if !(v0 > 0.0) {
+                    if v0.is_nan() || v0 <= 0.0 {
                         break;
                     }
                     let (lo0, _) = self.acc_bounds(k, s0, v0);
