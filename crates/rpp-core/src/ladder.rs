@@ -80,6 +80,12 @@ pub trait LadderGraph: Sync {
     /// The expensive validity check of that edge (the motion check of §5.4). Called at most once per
     /// edge by either search, possibly from several threads at once.
     fn check(&self, layer: usize, from: usize, to: usize) -> Result<Self::Edge, Self::Reject>;
+    /// Whether the caller wants the search stopped (a cancelled plan), polled once per round and
+    /// per repaired layer of the lazy search, which then ends as [`LadderFailure::CheckBudget`].
+    /// Default: never.
+    fn stop(&self) -> bool {
+        false
+    }
 }
 
 /// Options of [`lazy_shortest_path`].
@@ -315,6 +321,9 @@ impl Labels {
         }
         let mut changed_prev: Option<Vec<bool>> = None;
         for (k, mut list) in dirty.into_iter().enumerate().skip(1) {
+            if g.stop() {
+                return;
+            }
             if let Some(changed) = changed_prev.take() {
                 let pk = &self.pred[k];
                 list.extend((0..pk.len()).filter(|&w| pk[w] != NONE && changed[pk[w] as usize]));
@@ -385,6 +394,12 @@ pub fn lazy_shortest_path<G: LadderGraph + ?Sized>(g: &G, options: &LazyOptions)
     let mut labels = Labels::compute(g, &sizes, &invalid);
     let mut target = last;
     loop {
+        // A stopped search ends here, before its labels are read (a repair it cut short left them stale).
+        if g.stop() {
+            let deepest = deepest_valid(g, &sizes, &valid);
+            let rejections = count_rejections(&failures, deepest + 1);
+            return LadderOutcome { result: Err(LadderFailure::CheckBudget { deepest, rejections }), stats };
+        }
         let Some(end) = best_vertex(&labels.d[target]) else {
             // No optimistic path reaches `target` any more (labels only rise): aim lower.
             target = (0..target)

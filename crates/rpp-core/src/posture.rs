@@ -94,19 +94,67 @@ pub fn candidates(prev_rpy: [f64; 3], increments: &[Increment], n: usize) -> Vec
 }
 
 /// The candidates of one node, one M group at a time, generated lazily: Phase 2 usually stops at
-/// M = 0, and the alias check against earlier candidates is quadratic in their number.
+/// M = 0.
 pub struct CandidateGroups<'a> {
     prev_rpy: [f64; 3],
     increments: &'a [Increment],
     n: usize,
     next: usize,
-    seen: Vec<UnitQuaternion<f64>>,
+    seen: Seen,
+}
+
+/// The rotations of the candidates so far, bucketed by their quaternion's coordinates so that the
+/// alias test looks at the few nearby ones instead of all (it was quadratic: 7·10¹⁰ dot products,
+/// minutes, for the 373,248 increments of `posture_step_deg = 5`). The test itself is unchanged.
+#[derive(Default)]
+struct Seen {
+    cells: std::collections::HashMap<[i64; 4], Vec<UnitQuaternion<f64>>>,
+}
+
+impl Seen {
+    /// Bucket width in quaternion coordinates.
+    const CELL: f64 = 1e-3;
+    /// `|<q1, q2>| > 1 - 1e-12` puts `q2` or `-q2` within `√(2·1e-12) ≈ 1.42e-6` of `q1`, so each
+    /// coordinate within this.
+    const REACH: f64 = 2e-6;
+
+    fn cell(x: f64) -> i64 {
+        (x / Self::CELL).floor() as i64
+    }
+
+    /// Whether `q` is the rotation of an earlier candidate (either quaternion sign).
+    fn contains(&self, q: &UnitQuaternion<f64>) -> bool {
+        for sign in [1.0, -1.0] {
+            let c: [f64; 4] = std::array::from_fn(|i| sign * q.coords[i]);
+            let lo: [i64; 4] = std::array::from_fn(|i| Self::cell(c[i] - Self::REACH));
+            let hi: [i64; 4] = std::array::from_fn(|i| Self::cell(c[i] + Self::REACH));
+            for a in lo[0]..=hi[0] {
+                for b in lo[1]..=hi[1] {
+                    for d in lo[2]..=hi[2] {
+                        for e in lo[3]..=hi[3] {
+                            let Some(list) = self.cells.get(&[a, b, d, e]) else { continue };
+                            // |<q1, q2>| = cos(θ/2): equal rotations (either sign) within ~3e-6 rad.
+                            if list.iter().any(|s| s.coords.dot(&q.coords).abs() > 1.0 - 1e-12) {
+                                return true;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        false
+    }
+
+    fn insert(&mut self, q: UnitQuaternion<f64>) {
+        let key = std::array::from_fn(|i| Self::cell(q.coords[i]));
+        self.cells.entry(key).or_default().push(q);
+    }
 }
 
 impl<'a> CandidateGroups<'a> {
     /// Groups for a predecessor orientation; `increments` must be ordered by M (as [`increments`] returns).
     pub fn new(prev_rpy: [f64; 3], increments: &'a [Increment], n: usize) -> Self {
-        CandidateGroups { prev_rpy, increments, n, next: 0, seen: Vec::new() }
+        CandidateGroups { prev_rpy, increments, n, next: 0, seen: Seen::default() }
     }
 }
 
@@ -124,11 +172,10 @@ impl Iterator for CandidateGroups<'_> {
                 let p = self.prev_rpy;
                 let rpy = [wrap_angle(p[0] + d[0]), wrap_angle(p[1] + d[1]), wrap_angle(p[2] + d[2])];
                 let rotation = UnitQuaternion::from_rotation_matrix(&rpy_to_rotation(rpy));
-                // |<q1, q2>| = cos(θ/2): equal rotations (either quaternion sign) within ~3e-6 rad.
-                if self.seen.iter().any(|s| s.coords.dot(&rotation.coords).abs() > 1.0 - 1e-12) {
+                if self.seen.contains(&rotation) {
                     continue;
                 }
-                self.seen.push(rotation);
+                self.seen.insert(rotation);
                 group.push(Candidate { increment: inc, rpy, rotation });
             }
             if !group.is_empty() {

@@ -289,6 +289,11 @@ pub struct Overrides {
     entries: Vec<(String, toml::Value)>,
 }
 
+/// Range of every `robot.max_velocity_deg_s` (deg/s) and `robot.max_acceleration_deg_s2` (deg/s²)
+/// value: wider than any arm's, narrow enough that the timing stays finite (1e-300 gave infinite
+/// times, 1e300 limits the JSON could not write: `null`).
+pub const SPEED_LIMIT_RANGE: (f64, f64) = (1e-3, 1e9);
+
 /// Top-level keys a bare override name refers to; every other bare name is a `[planner]` key.
 const TOP_LEVEL_KEYS: &[&str] = &["name", "mode", "seed"];
 
@@ -493,6 +498,19 @@ impl Scene {
                 finite_all(src, key, v)?;
                 if let Some(j) = v.iter().position(|x| *x <= 0.0) {
                     return Err(err(key, format!("joint {} must be > 0, got {}", j + 1, v[j])));
+                }
+                // Beyond these the plan's times (t_s, duration_s) and the limits it writes overflow.
+                if let Some(j) = v.iter().position(|x| !(SPEED_LIMIT_RANGE.0..=SPEED_LIMIT_RANGE.1).contains(x)) {
+                    return Err(err(
+                        key,
+                        format!(
+                            "joint {} must lie in [{:e}, {:e}], got {:e}",
+                            j + 1,
+                            SPEED_LIMIT_RANGE.0,
+                            SPEED_LIMIT_RANGE.1,
+                            v[j]
+                        ),
+                    ));
                 }
             }
         }

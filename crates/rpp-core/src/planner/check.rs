@@ -62,7 +62,7 @@ pub fn check(problem: &Problem) -> SceneReport {
     let direction = &cx.direction;
     let keep = [problem.start_state(), problem.target_state()];
     let grid = cx.orientation_grid();
-    let (_, by_obstacles, pruned) = blocked_mask(problem, &cx.validity, &grid, &keep);
+    let (_, by_obstacles, pruned) = blocked_mask(problem, &cx.validity, &grid, &keep, None);
     let fixed = [fixed_orientation(direction)];
     let (start_grid, target_grid): (&[Candidate], &[Candidate]) =
         if direction.fixed.name == "start" { (&fixed, &grid) } else { (&grid, &fixed) };

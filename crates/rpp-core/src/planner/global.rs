@@ -266,12 +266,21 @@ impl LadderGraph for PathGraph<'_, '_> {
         Some(eq11 + self.weight * m as f64)
     }
 
+    fn stop(&self) -> bool {
+        self.ctx.cancelled()
+    }
+
     fn check(&self, layer: usize, from: usize, to: usize) -> Result<MotionResult, EdgeReject> {
         let (a, b) = (&self.layers[layer - 1], &self.layers[layer]);
         let (ou, ov) = (a.orientation[from], b.orientation[to]);
         let (qu, qv) = (a.q[from], b.q[to]);
         let (su, sv) = (self.states[layer - 1], self.states[layer]);
         let ctx = self.ctx;
+        if ctx.cancelled() {
+            // A cancelled plan rejects every edge at once (not cached); `plan_with` discards the result.
+            return Err(EdgeReject::OtherBranch);
+        }
+        ctx.reporter.advance(super::Stage::Phase2, 1);
         match ctx.motion.interpolation {
             Interpolation::Cartesian => {
                 let r = self.motion((su, ou, bits(&qu), sv, ov, None), || {
@@ -305,7 +314,7 @@ impl LadderGraph for PathGraph<'_, '_> {
     }
 }
 
-impl Context<'_> {
+impl<'p> Context<'p> {
     /// The vertices of node `state` (layers ≥ 1), computed once per plan.
     fn node_layer(&self, state: usize) -> Arc<NodeLayer> {
         if let Some(l) = self.global.layers.lock().expect("layer cache").get(&state) {
@@ -349,11 +358,15 @@ impl Context<'_> {
     }
 
     /// The graph of one Phase-1 path, for [`Context::global`] and [`Context::search_only`].
-    fn path_graph<'a>(&'a self, states: &'a [usize], first_configs: &[[f64; 6]]) -> PathGraph<'a, 'a> {
+    fn path_graph<'a>(&'a self, states: &'a [usize], first_configs: &[[f64; 6]]) -> PathGraph<'a, 'p> {
         let orientations = self.orientations.as_ref().expect("global Phase 2 has its orientations");
         let mut layers =
             vec![Arc::new(NodeLayer { orientation: vec![0; first_configs.len()], q: first_configs.to_vec() })];
-        layers.extend(states[1..].iter().map(|&s| self.node_layer(s)));
+        layers.extend(states[1..].iter().map(|&s| {
+            let layer = self.node_layer(s);
+            self.reporter.advance(super::Stage::Phase2, 1);
+            layer
+        }));
         PathGraph {
             ctx: self,
             orientations,

@@ -12,15 +12,18 @@
 //! sequentially from that ordered list, so the plan does not depend on the number of threads.
 
 mod assemble;
+mod budget;
 mod check;
 mod direction;
 mod global;
 mod phase1;
 mod phase2;
+mod progress;
 mod prune;
 mod smooth;
 mod validity;
 
+pub use budget::{estimate_work, work_budget, WorkEstimate, WorkWarning, HARD_WORK_UNITS, SOFT_WORK_UNITS};
 pub use check::{check, Reachability, SceneReport};
 
 use crate::config::{Phase2Kind, Smoothing};
@@ -35,6 +38,7 @@ use crate::search::{astar, Phase1Error, Phase1Problem};
 use direction::{Direction, FirstConfigs};
 use global::{GlobalCache, Orientations};
 use phase2::{deepest, pick, Phase2Ok, StaticCache};
+use progress::Reporter;
 use prune::{blocked_mask, position_reachable};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -42,17 +46,48 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use validity::{keyed, summarize, Reasons, Validity};
 
-/// Progress of a plan, reported while Phase 1 trains.
+/// Progress of a plan: Phase 1 every few Dyna-Q episodes (A* reports no episodes: it takes
+/// milliseconds), pruning by lattice state and Phase 2 by node, whatever the search.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlanProgress {
     /// Phase-1 run, 0 for the first (each alternation adds one).
     pub run: usize,
-    /// Episodes done in this run.
+    /// Episodes done in this run (0 before Phase 1 and with A*).
     pub episode: usize,
-    /// Episodes planned per run.
+    /// Episodes planned per run (`planner.episodes`).
     pub episodes: usize,
-    /// Moves of the current greedy roll-out, when it reaches the goal.
+    /// Moves of the current greedy roll-out, when it reaches the goal (Phase 1 only).
     pub greedy_steps: Option<u32>,
+    /// What is reporting; `done` of `total` counts its units.
+    pub stage: Stage,
+    /// Units of the stage done: episodes (Phase 1), lattice states (pruning), nodes (Phase 2).
+    pub done: usize,
+    /// Units of the stage in all. Greedy Phase 2 counts every node once per first configuration
+    /// it starts from; global Phase 2 counts each node's layer and then each motion check, up to
+    /// its budget of 5000. A stage that ends early reports `total` of `total`.
+    pub total: usize,
+}
+
+/// The part of the plan a [`PlanProgress`] reports on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// Phase 1 (SPEC §5.2): episodes of Dyna-Q or Q-learning.
+    Phase1,
+    /// Pruning before Phase 1 (SPEC §5.1): lattice states.
+    Prune,
+    /// Phase 2 (SPEC §5.3, §8.1): nodes of the Phase-1 path.
+    Phase2,
+}
+
+impl Stage {
+    /// `"phase1"`, `"prune"` or `"phase2"` (Python's `progress` dicts).
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Stage::Phase1 => "phase1",
+            Stage::Prune => "prune",
+            Stage::Phase2 => "phase2",
+        }
+    }
 }
 
 /// Options of one planner call that are not part of the scene.
@@ -60,10 +95,10 @@ pub struct PlanProgress {
 pub struct PlanOptions<'a> {
     /// Rayon threads, 1..=[`MAX_THREADS`] (None: one per core). The plan does not depend on it.
     pub threads: Option<usize>,
-    /// Called every few episodes of Phase 1.
+    /// Called every few episodes of Phase 1, and as pruning and Phase 2 advance ([`PlanProgress`]).
     pub progress: Option<&'a mut (dyn FnMut(PlanProgress) + Send)>,
-    /// Set by another thread to stop the plan: polled once per Dyna-Q episode and per Phase-2
-    /// node, so planning returns [`RppError::Cancelled`] within about one of those (Python's
+    /// Set by another thread to stop the plan: polled once per Dyna-Q episode, per pruned lattice
+    /// state, per Phase-2 candidate group (greedy) and per motion check (global), so planning returns [`RppError::Cancelled`] within about one of those (Python's
     /// Ctrl-C, a progress callback that raised).
     pub cancel: Option<&'a AtomicBool>,
 }
@@ -78,11 +113,14 @@ pub fn plan(problem: &Problem) -> Result<Outcome> {
     plan_with(problem, PlanOptions::default())
 }
 
-/// Plans a problem.
+/// Plans a problem. A problem whose estimated work exceeds [`HARD_WORK_UNITS`] is refused
+/// ([`work_budget`]).
 pub fn plan_with(problem: &Problem, options: PlanOptions<'_>) -> Result<Outcome> {
     let PlanOptions { threads, progress, cancel } = options;
+    work_budget(problem)?;
     with_threads(threads, move || {
-        let outcome = Context::new(problem, cancel).run(progress);
+        let ctx = Context::new(problem, cancel);
+        let outcome = ctx.run(progress.map(|f| f as &mut (dyn FnMut(PlanProgress) + Send)));
         // A cancelled run bails out with whatever failure was at hand; that is not the answer.
         if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             return Err(RppError::Cancelled);
@@ -101,6 +139,9 @@ pub fn plan_many(
     done: Option<&(dyn Fn(usize) + Sync)>,
 ) -> Result<Vec<Outcome>> {
     let finished = std::sync::atomic::AtomicUsize::new(0);
+    for p in problems {
+        work_budget(p)?;
+    }
     with_threads(threads, || {
         Ok(problems
             .par_iter()
@@ -211,6 +252,8 @@ pub(crate) struct Context<'p> {
     global: GlobalCache,
     /// [`PlanOptions::cancel`].
     cancel: Option<&'p AtomicBool>,
+    /// [`PlanOptions::progress`] (set by `run`) and the counts of the stage it reports.
+    reporter: Reporter<'p>,
 }
 
 /// A failure before it becomes the document: its kind, message and the nodes blocked so far.
@@ -248,6 +291,7 @@ impl<'p> Context<'p> {
             global: GlobalCache::new(),
             direction,
             cancel,
+            reporter: Reporter::new(None, cancel, p.episodes),
         }
     }
 
@@ -261,11 +305,12 @@ impl<'p> Context<'p> {
         candidates(self.direction.reference, &self.increments, self.n)
     }
 
-    fn run(&self, progress: Option<&mut (dyn FnMut(PlanProgress) + Send)>) -> Outcome {
+    fn run(mut self, progress: Option<&'p mut (dyn FnMut(PlanProgress) + Send)>) -> Outcome {
+        self.reporter = Reporter::new(progress, self.cancel, self.problem.scene().planner.episodes);
         let t0 = Instant::now();
         let mut clock = Clock::default();
         let mut metrics = assemble::empty_metrics(self.problem.scene().planner.search);
-        let found = self.alternate(&mut metrics, &mut clock, progress);
+        let found = self.alternate(&mut metrics, &mut clock);
         metrics.phase2_time_s = clock.phase2;
         if self.orientations.is_some() {
             let last = self.global.last();
@@ -283,7 +328,7 @@ impl<'p> Context<'p> {
                 let (positions, ok, smoothing) = match self.problem.scene().planner.smoothing {
                     Smoothing::None => (positions, ok, None),
                     Smoothing::Shortcut => {
-                        let (p, o, before) = smooth::shortcut(self, &self.direction, &positions, ok);
+                        let (p, o, before) = smooth::shortcut(&self, &self.direction, &positions, ok);
                         (p, o, Some(before))
                     }
                 };
@@ -301,12 +346,7 @@ impl<'p> Context<'p> {
     }
 
     /// §3.1: the end-point checks, pruning, then Phase 1 and Phase 2 until Phase 2 places every node.
-    fn alternate(
-        &self,
-        metrics: &mut Metrics,
-        clock: &mut Clock,
-        mut progress: Option<&mut (dyn FnMut(PlanProgress) + Send)>,
-    ) -> std::result::Result<Found, Failure> {
+    fn alternate(&self, metrics: &mut Metrics, clock: &mut Clock) -> std::result::Result<Found, Failure> {
         let problem = self.problem;
         let scene = problem.scene();
         let p = &scene.planner;
@@ -333,7 +373,7 @@ impl<'p> Context<'p> {
         }
         let grid = self.orientation_grid();
         let mut free_reasons = Reasons::new();
-        if !position_reachable(&self.validity, d.free.position, &grid, Some(&mut free_reasons)) {
+        if !position_reachable(&self.validity, d.free.position, &grid, Some(&mut free_reasons), self.cancel) {
             clock.phase2 += t_static.elapsed().as_secs_f64();
             return Err(end_failure(
                 d.free.infeasible,
@@ -349,7 +389,7 @@ impl<'p> Context<'p> {
         }
         d.order_first_configs(problem.robot(), &mut first_configs);
         let keep = [problem.start_state(), problem.target_state()];
-        let (mut blocked, _, _) = blocked_mask(problem, &self.validity, &grid, &keep);
+        let (mut blocked, _, _) = blocked_mask(problem, &self.validity, &grid, &keep, Some(&self.reporter));
         clock.phase2 += t_static.elapsed().as_secs_f64();
 
         let mut blocked_nodes: Vec<BlockedNode> = Vec::new();
@@ -363,7 +403,12 @@ impl<'p> Context<'p> {
                 start: d.fixed.state,
                 goal: d.free.state,
             };
-            let outcome = phase1::run(p, scene.seed, &lattice_problem, run, &mut progress, self.cancel);
+            if self.cancelled() {
+                // `plan_with` discards this failure.
+                return Err(Failure { kind: FailureKind::MaxAlternations, message: "cancelled".into(), blocked: blocked_nodes });
+            }
+            let outcome =
+                self.reporter.phase1(run, |progress| phase1::run(p, scene.seed, &lattice_problem, run, progress, self.cancel));
             clock.phase1 += t1.elapsed().as_secs_f64();
             metrics.phase1.time_s = clock.phase1;
             metrics.phase1.optimal_length_m = astar::astar(&lattice_problem).ok().map(|p| p.length_m);
@@ -434,12 +479,12 @@ impl<'p> Context<'p> {
         let d = &self.direction;
         let (mut first_configs, _) = self.validity.valid_configs(&pose_from_xyz_rpy(d.fixed.position, d.reference));
         let grid = self.orientation_grid();
-        if first_configs.is_empty() || !position_reachable(&self.validity, d.free.position, &grid, None) {
+        if first_configs.is_empty() || !position_reachable(&self.validity, d.free.position, &grid, None, None) {
             return None;
         }
         d.order_first_configs(problem.robot(), &mut first_configs);
         let keep = [problem.start_state(), problem.target_state()];
-        let (blocked, _, _) = blocked_mask(problem, &self.validity, &grid, &keep);
+        let (blocked, _, _) = blocked_mask(problem, &self.validity, &grid, &keep, None);
         let lattice_problem =
             Phase1Problem { lattice: problem.lattice(), blocked: &blocked, start: d.fixed.state, goal: d.free.state };
         let found = phase1::run(p, problem.scene().seed, &lattice_problem, 0, &mut None, None).ok()?;
@@ -474,10 +519,16 @@ impl<'p> Context<'p> {
         positions: &[[f64; 3]],
         first_configs: &[[f64; 6]],
     ) -> std::result::Result<Phase2Ok, phase2::Phase2Fail> {
-        if self.orientations.is_some() {
-            return self.global(states, positions, first_configs);
-        }
-        self.place_greedy(states, positions, first_configs)
+        let placed = if self.orientations.is_some() {
+            // The layers of the graph, then the search's motion checks (at most its budget).
+            self.reporter.start(Stage::Phase2, states.len() - 1 + global::MAX_CHECKS);
+            self.global(states, positions, first_configs)
+        } else {
+            self.reporter.start(Stage::Phase2, first_configs.len() * (states.len() - 1));
+            self.place_greedy(states, positions, first_configs)
+        };
+        self.reporter.finish(Stage::Phase2);
+        placed
     }
 
     /// Greedy Phase 2 (Algorithm 1) from the first configurations, as the direction tries them.

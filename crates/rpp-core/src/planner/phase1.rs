@@ -1,6 +1,6 @@
 //! Phase 1 (SPEC §5.2): one run of the lattice search the scene asks for.
 
-use super::PlanProgress;
+use super::{PlanProgress, Stage};
 use crate::config::{PlannerConfig, SearchKind};
 use crate::search::dyna_q::{self, DynaQParams, EpisodeStats};
 use crate::search::{astar, LatticePath, Phase1Error, Phase1Problem};
@@ -57,6 +57,9 @@ pub(crate) fn run(
                             episode: pr.episode,
                             episodes: pr.episodes,
                             greedy_steps: pr.greedy_steps,
+                            stage: Stage::Phase1,
+                            done: pr.episode,
+                            total: pr.episodes,
                         })
                     };
                     dyna_q::train_until(problem, &params, Some(&mut forward), &stop)?

@@ -3,7 +3,7 @@
 //! motion (or the first feasible one), committed and never revisited.
 
 use super::validity::{add_reason, Reasons, Validity};
-use super::Context;
+use super::{Context, Stage};
 use crate::config::{Interpolation, Selection};
 use crate::motion::{cartesian_motion_from_valid, joint_motion, Rejection};
 use crate::pose::pose_from_xyz_rpy;
@@ -180,8 +180,15 @@ impl Context<'_> {
                 if self.cancelled() {
                     return Err(Phase2Fail { depth: t, reasons });
                 }
-                let results: Vec<Evaluated> =
-                    group.par_iter().map(|c| self.evaluate(&prev_pose, &prev.q, states[t], c)).collect();
+                let results: Vec<Evaluated> = group
+                    .par_iter()
+                    .map(|c| {
+                        if self.cancelled() {
+                            return Evaluated::Rejected { at_node: &[], motions: Vec::new() };
+                        }
+                        self.evaluate(&prev_pose, &prev.q, states[t], c)
+                    })
+                    .collect();
                 for (c, r) in group.iter().zip(results) {
                     match r {
                         Evaluated::Feasible { q, samples, cost } => {
@@ -212,8 +219,13 @@ impl Context<'_> {
                     segments.push(samples);
                     cost += step_cost;
                 }
-                None => return Err(Phase2Fail { depth: t, reasons }),
+                None => {
+                    // The nodes this first configuration will not reach count as done.
+                    self.reporter.advance(Stage::Phase2, positions.len() - t);
+                    return Err(Phase2Fail { depth: t, reasons });
+                }
             }
+            self.reporter.advance(Stage::Phase2, 1);
         }
         Ok(Phase2Ok { nodes, segments, cost })
     }
