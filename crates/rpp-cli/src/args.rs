@@ -108,8 +108,8 @@ impl From<SearchArg> for SearchKind {
 /// Flags of `plan` and `paper` that override the scene or set the worker threads.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Override the scene's RNG seed.
-    #[arg(long, value_name = "N")]
+    /// Override the scene's RNG seed, a non-negative integer.
+    #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = parse_seed)]
     pub seed: Option<u64>,
     /// Override the scene's Phase-1 search (the paper's is dyna-q).
     #[arg(long, value_enum, value_name = "SEARCH")]
@@ -238,6 +238,13 @@ pub fn parse_numbers<const N: usize>(s: &str, what: &str) -> Result<[f64; N], St
     Ok(out)
 }
 
+/// A seed: a whole number from 0 to 2^64 - 1. A negative one (`--seed -1`, `--seed=-1`) gets this
+/// message rather than clap's advice to write `-- -1`, which does not work for an option value.
+pub fn parse_seed(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    t.parse::<u64>().map_err(|_| format!("the seed must be a non-negative integer (0 to {}), got `{t}`", u64::MAX))
+}
+
 fn parse_joints(s: &str) -> Result<[f64; 6], String> {
     parse_numbers::<6>(s, "joint angles in degrees")
 }
@@ -262,6 +269,20 @@ mod tests {
         assert!(parse_numbers::<3>("1,NaN,2", "x").unwrap_err().contains("finite"));
         assert!(parse_numbers::<3>("1,inf,2", "x").unwrap_err().contains("finite"));
         assert!(parse_numbers::<3>("1,,2", "x").is_err());
+    }
+
+    #[test]
+    fn a_negative_seed_says_what_a_seed_is() {
+        assert_eq!(parse_seed("7").unwrap(), 7);
+        for bad in ["-1", "1.5", "x", "18446744073709551616"] {
+            let e = parse_seed(bad).unwrap_err();
+            assert!(e.contains("non-negative integer") && !e.contains("-- "), "{bad}: {e}");
+        }
+        use clap::Parser;
+        for argv in [&["rpp", "plan", "s.toml", "--seed", "-1"][..], &["rpp", "plan", "s.toml", "--seed=-1"]] {
+            let e = Cli::try_parse_from(argv).unwrap_err().to_string();
+            assert!(e.contains("non-negative integer") && !e.contains("-- -1"), "{argv:?}: {e}");
+        }
     }
 
     #[test]

@@ -32,7 +32,8 @@ pub enum CliError {
         /// What went wrong.
         message: String,
     },
-    /// Stdout was closed by the reader (`rpp plan ... --json | head`): not an error.
+    /// Stdout was closed by its reader before the output was written (`rpp plan ... | head -c0`):
+    /// exit 2 with a message, so that a lost output is never mistaken for a success (issue 19).
     BrokenPipe,
 }
 
@@ -42,7 +43,7 @@ impl fmt::Display for CliError {
             CliError::Core(e) => write!(f, "{e}"),
             CliError::PlanFailed(e) => write!(f, "{e}"),
             CliError::Output { path, message } => write!(f, "{path}: {message}"),
-            CliError::BrokenPipe => write!(f, "broken pipe"),
+            CliError::BrokenPipe => write!(f, "<stdout>: closed by the reader before the output was written (broken pipe)"),
         }
     }
 }
@@ -71,7 +72,6 @@ impl CliError {
     fn exit_code(&self) -> ExitCode {
         match self {
             CliError::PlanFailed(_) => ExitCode::from(EXIT_NO_RESULT),
-            CliError::BrokenPipe => ExitCode::SUCCESS,
             _ => ExitCode::from(EXIT_BAD_INPUT),
         }
     }
@@ -80,7 +80,9 @@ impl CliError {
 /// Result of the commands.
 pub type CliResult<T> = Result<T, CliError>;
 
-/// Writes `text` to stdout; a closed pipe becomes [`CliError::BrokenPipe`] instead of a panic.
+/// Writes `text` to stdout; a reader that went away becomes [`CliError::BrokenPipe`] (exit 2 with a
+/// message) instead of a panic or a silent success. (A stdout closed before `rpp` starts, `>&-`, is
+/// reopened on `/dev/null` by Rust's runtime and so cannot be told from `>/dev/null`.)
 pub fn out(text: &str) -> CliResult<()> {
     let mut stdout = std::io::stdout().lock();
     stdout.write_all(text.as_bytes()).and_then(|_| stdout.flush()).map_err(|e| {
@@ -173,7 +175,6 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             match &e {
-                CliError::BrokenPipe => {}
                 // The failure's own paragraph (kind, message, blocked nodes) is the whole story.
                 CliError::PlanFailed(f) => err_out(&format!("{f}\n")),
                 _ => err_out(&format!("{}\n", describe(&e))),

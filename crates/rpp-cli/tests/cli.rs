@@ -351,7 +351,7 @@ fn help_explains_every_flag() {
 }
 
 #[test]
-fn a_closed_pipe_is_not_an_error() {
+fn a_closed_pipe_exits_2_with_a_message() {
     let mut child = Command::new(env!("CARGO_BIN_EXE_rpp"))
         .args(["plan", &scene("exp3.toml"), "--search", "astar", "--json"])
         .stdout(Stdio::piped())
@@ -361,8 +361,39 @@ fn a_closed_pipe_is_not_an_error() {
     // Close the reading end before the plan is printed.
     drop(child.stdout.take());
     let o = child.wait_with_output().unwrap();
-    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    // Issue 19: a lost output is not a success.
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(stderr(&o).contains("<stdout>") && stderr(&o).contains("broken pipe"), "{}", stderr(&o));
     assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_negative_seed_says_what_a_seed_is() {
+    let s = scene("exp3.toml");
+    for o in [rpp(&["plan", &s, "--seed", "-1"]), rpp(&["plan", &s, "--seed=-1"])] {
+        assert_eq!(code(&o), 2);
+        let e = stderr(&o);
+        assert!(e.contains("non-negative integer") && !e.contains("-- -1"), "{e}");
+    }
+}
+
+#[test]
+fn slow_settings_warn_on_stderr_and_hopeless_ones_are_refused() {
+    let s = scene("exp3.toml");
+    // A huge singularity_eps fails the plan at once; the warning comes before planning.
+    let o = rpp(&[
+        "plan", &s, "--search", "astar", "-q", "--set", "planner.posture_step_deg=10",
+        "--set", "planner.prune_unreachable=false", "--set", "planner.singularity_eps=1e9",
+    ]);
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(stderr(&o).contains("warning: ") && stderr(&o).contains("soft budget"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("planner.posture_step_deg"), "{}", stderr(&o));
+    let o = rpp(&[
+        "plan", &s, "--search", "astar", "--set", "planner.posture_step_deg=5", "--set", "workspace.step=0.5",
+    ]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("`planner.posture_step_deg`") && e.contains("hard budget of 2.0e9"), "{e}");
 }
 
 #[test]

@@ -25,7 +25,16 @@ pub fn run(a: BatchArgs) -> CliResult<ExitCode> {
     let loaded: Vec<(String, rpp_core::Result<Problem>)> = a
         .scenes
         .iter()
-        .map(|p| (p.display().to_string(), Problem::from_toml_file(p).and_then(|pr| pr.with_overrides(&overrides))))
+        .map(|p| {
+            let problem = Problem::from_toml_file(p).and_then(|pr| pr.with_overrides(&overrides)).and_then(|pr| {
+                // The core's work estimate: a scene above the hard budget does not load.
+                for w in rpp_core::planner::work_budget(&pr)? {
+                    err_out(&format!("warning: {}\n", w.message));
+                }
+                Ok(pr)
+            });
+            (p.display().to_string(), problem)
+        })
         .collect();
     let problems: Vec<Problem> = loaded.iter().filter_map(|(_, r)| r.as_ref().ok().cloned()).collect();
 

@@ -6,7 +6,7 @@ use crate::{err_out, out, CliError, CliResult};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rpp_core::config::Mode;
 use rpp_core::plan::{Outcome, Plan};
-use rpp_core::planner::{plan_with, PlanOptions, PlanProgress};
+use rpp_core::planner::{plan_with, work_budget, PlanOptions, PlanProgress, Stage};
 use rpp_core::Problem;
 use std::io::IsTerminal;
 use std::path::Path;
@@ -21,6 +21,10 @@ pub fn run(a: PlanArgs) -> CliResult<ExitCode> {
         }
     }
     let problem = Problem::from_toml_file(&a.scene)?.with_overrides(&a.run.overrides()?)?;
+    // The core's work estimate: refused above the hard budget, a warning above the soft one.
+    for w in work_budget(&problem)? {
+        err_out(&format!("warning: {}\n", w.message));
+    }
     let show_progress = !a.quiet && std::io::stderr().is_terminal();
     match run_planner(&problem, a.run.threads(), show_progress)? {
         Outcome::Planned(plan) => {
@@ -60,38 +64,52 @@ pub fn run(a: PlanArgs) -> CliResult<ExitCode> {
     }
 }
 
-/// Calls the planner, with a progress bar on stderr while Phase 1 trains when `show_progress`.
+/// Calls the planner, with a progress bar on stderr when `show_progress`: Phase-1 episodes, pruned
+/// lattice states, Phase-2 nodes.
 fn run_planner(problem: &Problem, threads: Option<usize>, show_progress: bool) -> rpp_core::Result<Outcome> {
     if !show_progress {
         return plan_with(problem, PlanOptions { threads, ..PlanOptions::default() });
     }
-    // The bar appears with the first report, so A* (which reports nothing) shows none.
+    let global = problem.scene().planner.phase2 == rpp_core::config::Phase2Kind::Global;
+    // The bar appears with the first report.
     let mut bar: Option<ProgressBar> = None;
-    let mut last_run = usize::MAX;
+    let mut last = (usize::MAX, None::<Stage>);
     let result = {
         let mut report = |p: PlanProgress| {
             let b = bar.get_or_insert_with(|| {
                 // Configured while hidden, so the first frame already has its prefix.
-                let b = ProgressBar::with_draw_target(Some(p.episodes as u64), ProgressDrawTarget::hidden());
+                let b = ProgressBar::with_draw_target(Some(p.total as u64), ProgressDrawTarget::hidden());
                 b.set_style(
                     // Short enough for an 80-column terminal.
-                    ProgressStyle::with_template("{prefix} [{bar:24}] {pos}/{len} episodes{msg} {elapsed}")
+                    ProgressStyle::with_template("{prefix} [{bar:24}] {pos}/{len} {msg} {elapsed}")
                         .expect("template is valid")
                         .progress_chars("=> "),
                 );
                 b
             });
-            if p.run != last_run {
-                last_run = p.run;
-                b.set_length(p.episodes as u64);
+            if (p.run, Some(p.stage)) != last {
+                last = (p.run, Some(p.stage));
+                b.set_length(p.total as u64);
                 b.reset();
-                b.set_prefix(if p.run == 0 { "Phase 1".to_string() } else { format!("Phase 1, rerun {}", p.run) });
+                let name = match p.stage {
+                    Stage::Phase1 => "Phase 1",
+                    Stage::Prune => "Pruning",
+                    Stage::Phase2 => "Phase 2",
+                };
+                b.set_prefix(if p.run == 0 || p.stage == Stage::Prune {
+                    name.to_string()
+                } else {
+                    format!("{name}, rerun {}", p.run)
+                });
                 b.set_draw_target(ProgressDrawTarget::stderr());
             }
-            b.set_position(p.episode as u64);
-            b.set_message(match p.greedy_steps {
-                Some(s) => format!(", greedy path {s} moves"),
-                None => String::new(),
+            b.set_position(p.done as u64);
+            b.set_message(match (p.stage, p.greedy_steps) {
+                (Stage::Phase1, Some(s)) => format!("episodes, greedy path {s} moves"),
+                (Stage::Phase1, None) => "episodes".into(),
+                (Stage::Prune, _) => "states".into(),
+                (Stage::Phase2, _) if global => "nodes + checks".into(),
+                (Stage::Phase2, _) => "nodes".into(),
             });
         };
         plan_with(problem, PlanOptions { threads, progress: Some(&mut report), ..PlanOptions::default() })
