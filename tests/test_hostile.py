@@ -418,3 +418,95 @@ def test_huge_values_are_echoed_in_exponent_form() -> None:
     with pytest.raises(rpp.SceneError) as e:
         rpp.Scene.from_toml(str(EXP3), safety_factor=1e300)
     assert "1e300" in str(e.value) and "0" * 50 not in str(e.value)
+
+
+# 10. Slow settings: progress beyond Phase 1, a work budget ------------------------------------
+
+
+def test_progress_reports_pruning_and_phase2_with_every_search() -> None:
+    scene = rpp.Scene.from_toml(str(EXP3), search="astar")
+    seen: list[dict] = []
+    rpp.plan(scene, progress=seen.append)
+    stages = {p["stage"] for p in seen}
+    assert stages == {"prune", "phase2"}, stages  # A* reports no episodes
+    last = [p for p in seen if p["stage"] == "phase2"][-1]
+    assert last["done"] == last["total"] > 0
+    assert all(0 <= p["done"] <= p["total"] for p in seen)
+
+
+def test_a_slow_setting_warns_naming_the_key() -> None:
+    # posture_step_deg = 10: 46656 orientations per node. A huge singularity_eps makes the target
+    # infeasible at once, so the warning is what takes time here, not the plan.
+    scene = rpp.Scene.from_toml(
+        str(EXP3), search="astar", posture_step_deg=10, prune_unreachable=False, singularity_eps=1e9
+    )
+    with pytest.warns(UserWarning, match=r"planner\.posture_step_deg.*soft budget"):
+        with pytest.raises(rpp.PlanningError):
+            rpp.plan(scene)
+
+
+def test_work_beyond_the_hard_budget_is_refused_naming_the_key() -> None:
+    scene = rpp.Scene.from_toml(str(EXP3), search="astar", posture_step_deg=5, **{"workspace.step": 0.5})
+    t0 = time.monotonic()
+    with pytest.raises(rpp.SceneError, match="hard budget") as e:
+        rpp.plan(scene)
+    assert e.value.key == "planner.posture_step_deg"
+    assert time.monotonic() - t0 < 2.0
+
+
+def test_a_raising_progress_callback_cancels_global_phase2() -> None:
+    # Global Phase 2 searches exp3's first path for about ten seconds; the callback raises at its
+    # first report, and the plan must stop at once.
+    scene = rpp.Scene.from_toml(str(EXP3), search="astar", phase2="global")
+
+    def progress(p: dict) -> None:
+        if p["stage"] == "phase2":
+            raise RuntimeError("stop in phase 2")
+
+    t0 = time.monotonic()
+    with pytest.raises(RuntimeError, match="stop in phase 2"):
+        rpp.plan(scene, progress=progress)
+    assert time.monotonic() - t0 < 3.0
+
+
+# 11. Minor ------------------------------------------------------------------------------------
+
+
+def test_progress_must_be_callable_whatever_the_search() -> None:
+    for search in ("astar", "dyna-q"):
+        scene = rpp.Scene.from_toml(str(EXP3), search=search, episodes=10)
+        with pytest.raises(TypeError, match="progress must be a callable"):
+            rpp.plan(scene, progress=5)  # type: ignore[arg-type]
+
+
+def test_speed_limits_that_overflow_the_times_are_refused() -> None:
+    for key in ("max_velocity_deg_s", "max_acceleration_deg_s2"):
+        for v in (1e-300, 1e300):
+            d = exp3_dict()
+            d["robot"][key] = [v] * 6
+            with pytest.raises(rpp.SceneError) as e:
+                rpp.Scene.from_dict(d)
+            assert e.value.key == f"robot.{key}"
+
+
+def test_cli_closed_stdout_exits_non_zero_with_a_message() -> None:
+    cli = _cli()
+    if cli is None:
+        pytest.skip("RPP_BIN not set")
+    r = subprocess.run(
+        ["sh", "-c", '"$0" plan "$1" --search astar --json | head -c0', *cli, str(EXP3)],
+        capture_output=True,
+        text=True,
+    )
+    # The pipeline's status is head's; run without the pipe to see rpp's.
+    proc = subprocess.Popen(
+        [*cli, "plan", str(EXP3), "--search", "astar", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 2, err
+    assert "<stdout>" in err and "broken pipe" in err
+    assert "broken pipe" in r.stderr

@@ -108,7 +108,7 @@ def test_progress_callback_is_called_and_its_exception_propagates() -> None:
     except rpp.PlanningError:
         pass  # 300 episodes may not converge; the callback is what is tested here
     assert seen, "progress was never called"
-    assert set(seen[0]) == {"run", "episode", "episodes", "greedy_steps"}
+    assert set(seen[0]) == {"stage", "done", "total", "run", "episode", "episodes", "greedy_steps"}
     assert seen[0]["episodes"] == 300 and all(0 <= p["episode"] <= 300 for p in seen)
 
     calls = []

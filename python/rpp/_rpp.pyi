@@ -1,7 +1,7 @@
 """Type stubs of the extension module ``rpp._rpp`` (every public name; see ``rpp.__all__``)."""
 
 from os import PathLike
-from typing import Any, Callable, Mapping, Sequence, TypedDict, final
+from typing import Any, Callable, Literal, Mapping, Sequence, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -56,6 +56,9 @@ class _SceneReport(TypedDict):
     self_collision_exempt: list[tuple[str, str]]
 
 class _Progress(TypedDict):
+    stage: Literal["phase1", "prune", "phase2"]
+    done: int
+    total: int
     run: int
     episode: int
     episodes: int

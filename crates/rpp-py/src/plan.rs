@@ -10,8 +10,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rpp_core::plan::{Outcome, Plan};
 use rpp_core::planner::{
-    check as check_problem, plan_many as core_plan_many, plan_with, with_threads, PlanOptions, PlanProgress,
-    Reachability,
+    check as check_problem, plan_many as core_plan_many, plan_with, with_threads, work_budget, PlanOptions,
+    PlanProgress, Reachability,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
@@ -134,9 +134,14 @@ impl PyPlan {
 
 /// Plans a scene (SPEC §5) with the GIL released.
 ///
-/// `progress`, when given, is called every few Phase-1 episodes with a dict
-/// `{"run", "episode", "episodes", "greedy_steps"}` (the GIL re-acquired for the call). If it
-/// raises, the plan is cancelled and its exception raised. Ctrl-C (any signal whose Python
+/// `progress`, when given, must be callable (else `TypeError`, whatever the search). It is called
+/// with a dict `{"stage", "done", "total", "run", "episode", "episodes", "greedy_steps"}` (the GIL
+/// re-acquired for the call): `stage` `"phase1"` every few Dyna-Q / Q-learning episodes (A*
+/// reports no episodes: it takes milliseconds), `"prune"` by lattice state and `"phase2"` by node
+/// with every search; `done` of `total` counts episodes, states or nodes. If it raises, the plan
+/// is cancelled and its exception raised. A plan whose estimated work exceeds the soft budget
+/// (README, "Work budget") issues a `UserWarning` first; above the hard budget it raises
+/// `SceneError` naming the key. Ctrl-C (any signal whose Python
 /// handler raises) cancels the plan too, within about one Dyna-Q episode or Phase-2 node.
 /// `threads` sets the Rayon threads, 1..=1024 (the plan does not depend on it). A failed plan
 /// raises `PlanningError`.
@@ -144,6 +149,20 @@ impl PyPlan {
 #[pyo3(signature = (scene, progress = None, threads = None))]
 pub fn plan(py: Python<'_>, scene: &PyScene, progress: Option<Py<PyAny>>, threads: Option<usize>) -> PyResult<PyPlan> {
     let s = &scene.inner;
+    if let Some(cb) = &progress {
+        let cb = cb.bind(py);
+        if !cb.is_callable() {
+            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "progress must be a callable taking one dict, got {}",
+                cb.get_type().name()?
+            )));
+        }
+    }
+    // The core's work estimate; above the hard budget `plan_with` refuses (a SceneError) below.
+    for w in work_budget(s).unwrap_or_default() {
+        let text = std::ffi::CString::new(w.message).unwrap_or_default();
+        PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &text, 1)?;
+    }
     let cancel = AtomicBool::new(false);
     // The first Python exception (from `progress` or a signal handler); it cancels the plan.
     let raised: Mutex<Option<PyErr>> = Mutex::new(None);
@@ -163,6 +182,9 @@ pub fn plan(py: Python<'_>, scene: &PyScene, progress: Option<Py<PyAny>>, thread
                     }
                     let outcome = Python::attach(|py| -> PyResult<()> {
                         let d = PyDict::new(py);
+                        d.set_item("stage", p.stage.as_str())?;
+                        d.set_item("done", p.done)?;
+                        d.set_item("total", p.total)?;
                         d.set_item("run", p.run)?;
                         d.set_item("episode", p.episode)?;
                         d.set_item("episodes", p.episodes)?;
@@ -237,11 +259,19 @@ pub fn check<'py>(py: Python<'py>, scene: &PyScene) -> PyResult<Bound<'py, PyDic
 
 /// Plans many scenes at once (SPEC §8.7) with the GIL released: a list in input order holding, for
 /// each scene, its `Plan` or the `PlanningError` (returned, not raised) — each the same as
-/// `rpp.plan(scene)` alone. `threads` sets the Rayon threads shared by all scenes.
+/// `rpp.plan(scene)` alone. `threads` sets the Rayon threads shared by all scenes. Work budget as
+/// `plan`: a `UserWarning` per scene above the soft one, `SceneError` if any is above the hard one.
 #[pyfunction]
 #[pyo3(signature = (scenes, threads = None))]
 pub fn plan_many(py: Python<'_>, scenes: Vec<PyRef<'_, PyScene>>, threads: Option<usize>) -> PyResult<Vec<Py<PyAny>>> {
     let problems: Vec<rpp_core::Problem> = scenes.iter().map(|s| s.inner.clone()).collect();
+    // As `plan`: a warning per scene above the soft budget; above the hard one the core refuses.
+    for p in &problems {
+        for w in work_budget(p).unwrap_or_default() {
+            let text = std::ffi::CString::new(w.message).unwrap_or_default();
+            PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &text, 1)?;
+        }
+    }
     let outcomes = py.detach(|| guard(|| core_plan_many(&problems, threads, None)))?;
     outcomes
         .into_iter()
