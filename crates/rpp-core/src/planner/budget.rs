@@ -145,11 +145,11 @@ pub fn work_budget(problem: &Problem) -> Result<Vec<WorkWarning>> {
         return Ok(vec![WorkWarning {
             key: e.key,
             message: format!(
-                "{src}: {}, above the soft budget of {} (about half a minute): this plan may take minutes; \
-                 coarsen {} to plan faster",
+                "{src}: `{}`: {}, above the soft budget of {} (about half a minute): this plan may take \
+                 minutes; coarsen it to plan faster",
+                e.key,
                 e.describe(problem),
-                sci(SOFT_WORK_UNITS),
-                e.key
+                sci(SOFT_WORK_UNITS)
             ),
         }]);
     }
