@@ -43,7 +43,9 @@ impl fmt::Display for CliError {
             CliError::Core(e) => write!(f, "{e}"),
             CliError::PlanFailed(e) => write!(f, "{e}"),
             CliError::Output { path, message } => write!(f, "{path}: {message}"),
-            CliError::BrokenPipe => write!(f, "<stdout>: closed by the reader before the output was written (broken pipe)"),
+            CliError::BrokenPipe => {
+                write!(f, "<stdout>: closed by the reader before the output was written (broken pipe)")
+            }
         }
     }
 }

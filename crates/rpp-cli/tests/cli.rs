@@ -382,15 +382,23 @@ fn slow_settings_warn_on_stderr_and_hopeless_ones_are_refused() {
     let s = scene("exp3.toml");
     // A huge singularity_eps fails the plan at once; the warning comes before planning.
     let o = rpp(&[
-        "plan", &s, "--search", "astar", "-q", "--set", "planner.posture_step_deg=10",
-        "--set", "planner.prune_unreachable=false", "--set", "planner.singularity_eps=1e9",
+        "plan",
+        &s,
+        "--search",
+        "astar",
+        "-q",
+        "--set",
+        "planner.posture_step_deg=10",
+        "--set",
+        "planner.prune_unreachable=false",
+        "--set",
+        "planner.singularity_eps=1e9",
     ]);
     assert_eq!(code(&o), 1, "{}", stderr(&o));
     assert!(stderr(&o).contains("warning: ") && stderr(&o).contains("soft budget"), "{}", stderr(&o));
     assert!(stderr(&o).contains("planner.posture_step_deg"), "{}", stderr(&o));
-    let o = rpp(&[
-        "plan", &s, "--search", "astar", "--set", "planner.posture_step_deg=5", "--set", "workspace.step=0.5",
-    ]);
+    let o =
+        rpp(&["plan", &s, "--search", "astar", "--set", "planner.posture_step_deg=5", "--set", "workspace.step=0.5"]);
     assert_eq!(code(&o), 2, "{}", stderr(&o));
     let e = stderr(&o);
     assert!(e.contains("`planner.posture_step_deg`") && e.contains("hard budget of 2.0e9"), "{e}");

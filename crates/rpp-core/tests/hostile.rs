@@ -83,8 +83,8 @@ fn cancel_stops_global_phase2() {
 #[test]
 fn cancel_stops_greedy_phase2_on_a_fine_posture_grid() {
     // 46656 orientations per node: greedy Phase 2 of exp3 runs for minutes.
-    let problem = exp3(&[("planner.posture_step_deg", 10.0.into()), ("planner.prune_unreachable", false.into())])
-        .unwrap();
+    let problem =
+        exp3(&[("planner.posture_step_deg", 10.0.into()), ("planner.prune_unreachable", false.into())]).unwrap();
     let took = cancelled_after(&problem, Duration::from_millis(1500));
     assert!(took < Duration::from_millis(1000), "took {took:?} after the cancel");
 }
@@ -131,14 +131,20 @@ fn slow_settings_warn_naming_the_key() {
 fn work_beyond_the_hard_budget_is_refused_naming_the_key_the_estimate_and_the_bound() {
     for (set, key) in [
         (vec![("planner.posture_step_deg", 5.0.into()), ("workspace.step", 0.5.into())], "planner.posture_step_deg"),
-        (vec![("planner.motion_step_m", 1e-6.into()), ("planner.posture_step_deg", 20.0.into())], "planner.motion_step_m"),
+        (
+            vec![("planner.motion_step_m", 1e-6.into()), ("planner.posture_step_deg", 20.0.into())],
+            "planner.motion_step_m",
+        ),
     ] {
         let problem = exp3(&set).unwrap();
         assert!(estimate_work(&problem).total() > HARD_WORK_UNITS);
         let e = work_budget(&problem).unwrap_err();
         let RppError::Scene { key: Some(k), message, .. } = &e else { panic!("{e:?}") };
         assert_eq!(k, key);
-        assert!(message.contains("hard budget") && message.contains("2.0e9") && message.contains("work units"), "{message}");
+        assert!(
+            message.contains("hard budget") && message.contains("2.0e9") && message.contains("work units"),
+            "{message}"
+        );
         // The planner refuses it too, before any work.
         let t0 = Instant::now();
         assert!(matches!(plan_with(&problem, PlanOptions::default()), Err(RppError::Scene { .. })));

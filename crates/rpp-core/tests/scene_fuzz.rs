@@ -88,10 +88,7 @@ fn extreme() -> impl Strategy<Value = toml::Value> {
         (0usize..3, -1e6f64..1e6).prop_map(|(n, x)| toml::Value::Array(vec![toml::Value::Float(x); n])),
         // Huge arrays: of numbers, and of spheres.
         Just(toml::Value::Array(vec![toml::Value::Float(1.0); 100_000])),
-        Just(toml::Value::Array(vec![
-            toml::Value::Array(vec![toml::Value::Float(0.0); 3]);
-            20_000
-        ])),
+        Just(toml::Value::Array(vec![toml::Value::Array(vec![toml::Value::Float(0.0); 3]); 20_000])),
         any::<f64>().prop_map(toml::Value::Float),
         any::<i64>().prop_map(toml::Value::Integer),
         "[a-z_.]{0,12}".prop_map(toml::Value::String),

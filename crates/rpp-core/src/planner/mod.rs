@@ -405,10 +405,15 @@ impl<'p> Context<'p> {
             };
             if self.cancelled() {
                 // `plan_with` discards this failure.
-                return Err(Failure { kind: FailureKind::MaxAlternations, message: "cancelled".into(), blocked: blocked_nodes });
+                return Err(Failure {
+                    kind: FailureKind::MaxAlternations,
+                    message: "cancelled".into(),
+                    blocked: blocked_nodes,
+                });
             }
-            let outcome =
-                self.reporter.phase1(run, |progress| phase1::run(p, scene.seed, &lattice_problem, run, progress, self.cancel));
+            let outcome = self
+                .reporter
+                .phase1(run, |progress| phase1::run(p, scene.seed, &lattice_problem, run, progress, self.cancel));
             clock.phase1 += t1.elapsed().as_secs_f64();
             metrics.phase1.time_s = clock.phase1;
             metrics.phase1.optimal_length_m = astar::astar(&lattice_problem).ok().map(|p| p.length_m);

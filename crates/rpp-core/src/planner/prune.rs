@@ -3,8 +3,8 @@
 
 use super::phase2::pose_at;
 use super::progress::Reporter;
-use super::Stage;
 use super::validity::{Reasons, Validity};
+use super::Stage;
 use crate::posture::Candidate;
 use crate::problem::Problem;
 use nalgebra::Point3;
