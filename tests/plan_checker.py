@@ -104,15 +104,25 @@ def dh_table(robot: dict) -> np.ndarray:
     )
 
 
-def fk_frames(dh: np.ndarray, q_deg: np.ndarray) -> np.ndarray:
-    """Frames T_0..T_6 (world) for each configuration: shape (N, 7, 4, 4).
+def frame_matrix(frame) -> np.ndarray:
+    """4x4 transform of a plan's `{position, rpy_deg}` block (SPEC §8.4); identity when absent."""
+    t = np.eye(4)
+    if frame:
+        t[:3, :3] = rpy_matrix(_vec(frame.get("rpy_deg", [0, 0, 0]), 3))
+        t[:3, 3] = _vec(frame.get("position", [0, 0, 0]), 3)
+    return t
+
+
+def fk_frames(dh: np.ndarray, q_deg: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+    """Frames T_0..T_6 (world) for each configuration: shape (N, 7, 4, 4); T_0 is `base` (the world
+    pose of frame 0, SPEC §8.4; identity by default).
 
     SPEC §2: `T(i-1 -> i) = RotX(alpha[i-1]) TransX(a[i-1]) RotZ(theta[i] + offset[i]) TransZ(d[i])`.
     """
     q = np.radians(np.atleast_2d(np.asarray(q_deg, dtype=float)))
     n = q.shape[0]
     frames = np.zeros((n, 7, 4, 4))
-    t = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
+    t = np.broadcast_to(np.eye(4) if base is None else base, (n, 4, 4)).copy()
     frames[:, 0] = t
     for i in range(6):
         alpha, a, d, off = dh[i]
@@ -163,6 +173,32 @@ def segment_points(frames: np.ndarray, dh: np.ndarray, model: str, k: float):
     return out
 
 
+def tool_segments(frames: np.ndarray, robot: dict, k: float):
+    """The tool's capsules (SPEC §8.4) as (a, b, link 6, label, radius): O6 -> TCP with
+    `tool_radius`, then each `tool_capsules` entry (tool frame) mapped through frame 6 and the tool;
+    the safety factor applied about `a` as for the arm."""
+    out = []
+    f6 = frames[:, 6]
+    tool = frame_matrix(robot.get("tool"))
+    tcp = f6 @ tool
+    r = robot.get("tool_radius")
+    if r:
+        a = f6[:, :3, 3]
+        out.append((a, a + k * (tcp[:, :3, 3] - a), 6, "O6->TCP", float(r)))
+    for i, c in enumerate(robot.get("tool_capsules") or []):
+        a = tcp[:, :3, :3] @ _vec(c["a"], 3) + tcp[:, :3, 3]
+        b = tcp[:, :3, :3] @ _vec(c["b"], 3) + tcp[:, :3, 3]
+        out.append((a, a + k * (b - a), 6, f"tool[{i}]", float(c["radius"])))
+    return out
+
+
+def capsules(frames: np.ndarray, dh, model: str, k: float, robot: dict, radii) -> list:
+    """Every capsule of the envelope as (a, b, link, label, radius): the arm's segments with their
+    link radius, then the tool's (SPEC §8.4)."""
+    arm = [(a, b, link, label, float(radii[link - 1])) for a, b, link, label in segment_points(frames, dh, model, k)]
+    return arm + tool_segments(frames, robot, k)
+
+
 def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance from points p to segments a-b (rows broadcast)."""
     d = b - a
@@ -172,16 +208,29 @@ def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
     return np.linalg.norm(p - (a + t[..., None] * d), axis=-1)
 
 
-def segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Exact distance from segments a-b to the box [lo, hi].
+def quat_matrix(q_xyzw) -> np.ndarray:
+    """Rotation matrix of a unit quaternion given in ROS order (x, y, z, w)."""
+    x, y, z, w = (float(v) for v in q_xyzw)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def segment_convex_distance(a: np.ndarray, b: np.ndarray, point_distance) -> np.ndarray:
+    """Exact distance from segments a-b to a convex set given by its point distance.
 
     The distance from `a + t (b - a)` to a convex set is convex in t, so a golden-section search on
     [0, 1] converges to its minimum; 90 iterations shrink the bracket below 1e-18.
     """
 
     def f(t):
-        p = a + t[:, None] * (b - a)
-        return np.linalg.norm(p - np.clip(p, lo, hi), axis=1)
+        return point_distance(a + t[:, None] * (b - a))
 
     n = a.shape[0]
     lo_t, hi_t = np.zeros(n), np.ones(n)
@@ -193,6 +242,58 @@ def segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.nd
         hi_t = np.where(left, m2, hi_t)
         lo_t = np.where(left, lo_t, m1)
     return np.minimum.reduce([f(np.zeros(n)), f(np.ones(n)), f((lo_t + hi_t) / 2.0)])
+
+
+def segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Exact distance from segments a-b to the axis-aligned box [lo, hi]."""
+    return segment_convex_distance(a, b, lambda p: np.linalg.norm(p - np.clip(p, lo, hi), axis=1))
+
+
+def obstacle_point_distance(ob: dict):
+    """(distance from points (n, 3) to the obstacle's solid, extra radius): SPEC §8.3 shapes.
+
+    Spheres and capsules are reduced to their centre point / segment with the radius returned
+    apart; boxes and cylinders are solids in their own frame (`quat_xyzw`, identity when absent).
+    """
+    kind = ob["kind"]
+    if kind == "sphere":
+        c = _vec(ob["center"], 3)
+        return (lambda p: np.linalg.norm(p - c, axis=1)), float(ob["radius"])
+    if kind == "capsule":
+        ca, cb = _vec(ob["a"], 3)[None, :], _vec(ob["b"], 3)[None, :]
+        return (lambda p: point_segment_distance(p, ca, cb)), float(ob["radius"])
+    c = _vec(ob["center"], 3)
+    r = quat_matrix(ob["quat_xyzw"]) if ob.get("quat_xyzw") is not None else np.eye(3)
+
+    def local(p):
+        return (p - c) @ r  # rows: R^T (p - c)
+
+    if kind == "box":
+        h = _vec(ob["half_extents"], 3)
+        return (lambda p: np.linalg.norm(local(p) - np.clip(local(p), -h, h), axis=1)), 0.0
+    if kind == "cylinder":
+        rad, half = float(ob["radius"]), float(ob["length"]) / 2.0
+
+        def cyl(p):
+            q = local(p)
+            dr = np.maximum(np.linalg.norm(q[:, :2], axis=1) - rad, 0.0)
+            dz = np.maximum(np.abs(q[:, 2]) - half, 0.0)
+            return np.hypot(dr, dz)
+
+        return cyl, 0.0
+    return None
+
+
+def segment_obstacle_distance(a: np.ndarray, b: np.ndarray, ob: dict):
+    """(distance from segments a-b to the obstacle's core, the obstacle's own radius) or None for
+    an unknown kind."""
+    got = obstacle_point_distance(ob)
+    if got is None:
+        return None
+    fn, extra = got
+    if ob["kind"] == "sphere":
+        return point_segment_distance(_vec(ob["center"], 3)[None, :], a, b), extra
+    return segment_convex_distance(a, b, fn), extra
 
 
 def wrap180(x):
@@ -307,8 +408,8 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     if dh.shape != (6, 4):
         rep.add("schema", f"robot.dh has shape {dh.shape}, expected 6 rows")
         return
-    if robot.get("tool") not in (None, {}):
-        rep.add("schema", "robot.tool is present: this checker does not model tool transforms")
+    base = frame_matrix(robot.get("base"))
+    tool = frame_matrix(robot.get("tool"))
     qmin = np.array([r["min_deg"] for r in robot["dh"]], dtype=float)
     qmax = np.array([r["max_deg"] for r in robot["dh"]], dtype=float)
     radii = _vec(robot.get("link_radii") or [robot["link_radius"]] * 6, 6)
@@ -340,18 +441,45 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
         rep.add("nodes", f"first node {npos[0].tolist()} is not the start {start.tolist()}")
     if np.max(np.abs(npos[-1] - target)) > POS_TOL:
         rep.add("nodes", f"last node {npos[-1].tolist()} is not the target {target.tolist()}")
+    # SPEC §8.2: an end off the lattice is joined to its anchor, a corner of its lattice cell, by a
+    # straight connector that keeps the end-effector point outside every obstacle.
+    connectors = set()
+    for which, t_end, t_anchor in (("start", 0, 1), ("target", len(nodes) - 1, len(nodes) - 2)):
+        anchor = doc[which].get("anchor")
+        if anchor is None:
+            continue
+        anchor = _vec(anchor, 3)
+        connectors.add(min(t_end, t_anchor))
+        if np.max(np.abs(npos[t_anchor] - anchor)) > POS_TOL:
+            rep.add("nodes", f"{which}.anchor {anchor.tolist()} is not the node next to the {which} ({npos[t_anchor].tolist()})")
+        end = npos[t_end]
+        if np.any(np.abs(anchor - end) > step + POS_TOL):
+            rep.add("nodes", f"{which}.anchor {anchor.tolist()} is not a corner of the lattice cell of {end.tolist()}")
+        for ob in doc.get("obstacles", []):
+            got = obstacle_point_distance(ob)
+            if got is not None:
+                fn, extra = got
+                dist = segment_convex_distance(end[None, :], anchor[None, :], fn)
+                if float(dist[0]) <= extra:
+                    rep.add("obstacle", f"the connector {end.tolist()} -> {anchor.tolist()} touches obstacle {ob}")
     for t in range(len(nodes) - 1):
+        if t in connectors:
+            continue
         d = (npos[t + 1] - npos[t]) / step
         # SPEC §8.6: a shortcut joins lattice points that need not be neighbours.
         far = smoothed and np.max(np.abs(np.round(d))) > 1
         if np.max(np.abs(d - np.round(d))) > 1e-6 or (np.max(np.abs(np.round(d))) > 1 and not far) or np.all(np.round(d) == 0):
             rep.add("nodes", f"nodes {t}->{t + 1} {npos[t].tolist()} -> {npos[t + 1].tolist()} are not lattice neighbours (step {step})")
-    _, first_idx = np.unique(np.round(npos / step).astype(np.int64), axis=0, return_index=True)
-    if len(first_idx) != len(nodes):
+    on_lattice = [t for t in range(len(nodes)) if not (
+        (t == 0 and doc["start"].get("anchor") is not None)
+        or (t == len(nodes) - 1 and doc["target"].get("anchor") is not None))]
+    _, first_idx = np.unique(np.round(npos[on_lattice] / step).astype(np.int64), axis=0, return_index=True)
+    if len(first_idx) != len(on_lattice):
         rep.add("nodes", "the path visits a lattice point twice")
-    frames_n = fk_frames(dh, nq)
-    fk_p = frames_n[:, 6, :3, 3]
-    fk_r = frames_n[:, 6, :3, :3]
+    frames_n = fk_frames(dh, nq, base)
+    tcp_n = frames_n[:, 6] @ tool
+    fk_p = tcp_n[:, :3, 3]
+    fk_r = tcp_n[:, :3, :3]
     rpy_r = rpy_matrix(nrpy)
     for t in range(len(nodes)):
         e = float(np.linalg.norm(fk_p[t] - npos[t]))
@@ -377,14 +505,13 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     obstacles = doc.get("obstacles", [])
     for t in range(len(nodes)):
         for j, ob in enumerate(obstacles):
-            if ob["kind"] == "sphere":
-                if np.linalg.norm(npos[t] - _vec(ob["center"], 3)) <= ob["radius"]:
-                    rep.add("obstacle", f"node {t} {npos[t].tolist()} lies in sphere obstacle {j} {ob}")
-            elif ob["kind"] == "box":
-                if np.all(np.abs(npos[t] - _vec(ob["center"], 3)) <= _vec(ob["half_extents"], 3)):
-                    rep.add("obstacle", f"node {t} {npos[t].tolist()} lies in box obstacle {j} {ob}")
-            else:
+            got = obstacle_point_distance(ob)
+            if got is None:
                 rep.add("schema", f"obstacle {j} has unknown kind {ob.get('kind')!r}")
+                continue
+            fn, extra = got
+            if float(fn(npos[t][None, :])[0]) <= extra:
+                rep.add("obstacle", f"node {t} {npos[t].tolist()} lies in {ob['kind']} obstacle {j} {ob}")
 
     # ---- trajectory
     if not traj:
@@ -412,24 +539,18 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     for i in bad:
         rep.add("limits", f"sample {i} (segment {seg[i]}): joints {tq[i].tolist()} outside [{qmin.tolist()}, {qmax.tolist()}]")
 
-    frames = fk_frames(dh, tq)
+    frames = fk_frames(dh, tq, base)
     det = jacobian_det(frames)
     for i in np.nonzero(np.abs(det) <= eps)[0]:
         rep.add("singular", f"sample {i} (segment {seg[i]}): |det J| = {abs(det[i]):.6g} <= {eps}, joints {tq[i].tolist()}")
 
-    segs = segment_points(frames, dh, model, k)
+    segs = capsules(frames, dh, model, k, robot, radii)
     for j, ob in enumerate(obstacles):
-        for a, b, link, label in segs:
-            r = radii[link - 1]
-            if ob["kind"] == "sphere":
-                dist = point_segment_distance(_vec(ob["center"], 3)[None, :], a, b)
-                lim = r + ob["radius"]
-            elif ob["kind"] == "box":
-                c, h = _vec(ob["center"], 3), _vec(ob["half_extents"], 3)
-                dist = segment_box_distance(a, b, c - h, c + h)
-                lim = r
-            else:
+        for a, b, link, label, r in segs:
+            got = segment_obstacle_distance(a, b, ob)
+            if got is None:
                 continue
+            dist, lim = got[0], r + got[1]
             for i in np.nonzero(dist <= lim + CONTACT_TOL)[0]:
                 rep.add(
                     "collision",
@@ -440,15 +561,16 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     self_pairs = None
     if planner.get("self_collision") is True:
         exempt = {tuple(p) for p in robot.get("self_collision_exempt") or []}
-        labels = [s[3] for s in segment_points(frames[:1], dh, model, k)]
+        labels = [c[3] for c in segs]
         self_pairs = [(x, y) for i, x in enumerate(labels) for y in labels[i + 1 :] if (x, y) not in exempt]
-        _check_self(frames, dh, model, k, radii, self_pairs, seg, None, rep)
+        _check_self(segs, self_pairs, None, rep)
     if dense > 0:
         cartesian = planner.get("interpolation", "cartesian") == "cartesian"
-        _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, cartesian, self_pairs)
+        _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, robot, cartesian, self_pairs)
 
-    ee_p = frames[:, 6, :3, 3]
-    ee_r = frames[:, 6, :3, :3]
+    ee = frames[:, 6] @ tool
+    ee_p = ee[:, :3, 3]
+    ee_r = ee[:, :3, :3]
     if interp == "cartesian":
         ms = float(planner["motion_step_m"]) + STEP_TOL
         for kseg in range(len(nodes) - 1):
@@ -594,27 +716,29 @@ def _segment_pair_distance(a1, b1, a2, b2, n: int = 41) -> np.ndarray:
     return d.min(axis=(1, 2))
 
 
-def _check_self(frames, dh, model, k, radii, pairs, seg, owner, rep):
-    """SPEC §8.5: the plan's non-exempt capsule pairs do not touch (at samples, or at dense points
-    when `owner` maps each configuration to its interval)."""
-    segs = {s[3]: s for s in segment_points(frames, dh, model, k)}
+def _check_self(caps, pairs, owner, rep):
+    """SPEC §8.5: the plan's non-exempt capsule pairs (of `caps`, see `capsules`) do not touch (at
+    samples, or at dense points when `owner` maps each configuration to its interval)."""
+    segs = {c[3]: c for c in caps}
     for x, y in pairs:
-        (a1, b1, l1, _), (a2, b2, l2, _) = segs[x], segs[y]
+        (a1, b1, _, _, r1), (a2, b2, _, _, r2) = segs[x], segs[y]
         d = _segment_pair_distance(a1, b1, a2, b2)
-        lim = radii[l1 - 1] + radii[l2 - 1]
+        lim = r1 + r2
         for i in np.unique(np.nonzero(d <= lim)[0] if owner is None else owner[d <= lim]):
             where = f"sample {i}" if owner is None else f"between samples {i} and {i + 1}"
             rep.add("self_collision", f"{where}: {x} and {y} touch (distance {d.min():.6g} <= {lim:.6g})")
 
 
-def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, cartesian=True, self_pairs=None):
+def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, robot=None, cartesian=True, self_pairs=None):
     """Collision, self-contact and singularity at `dense` joint-linear points inside each sample
     interval; a sign change of det J between samples only for Cartesian motion (SPEC §8.5: it
     crosses a singular configuration; a joint-space move may pass one)."""
+    robot = robot or {}
+    base = frame_matrix(robot.get("base"))
     same = np.nonzero(seg[1:] == seg[:-1])[0]
     if len(same) == 0:
         return
-    det_s = jacobian_det(fk_frames(dh, tq))
+    det_s = jacobian_det(fk_frames(dh, tq, base))
     for i in same[np.sign(det_s[same]) != np.sign(det_s[same + 1])] if cartesian else []:
         rep.add(
             "between_samples",
@@ -624,22 +748,19 @@ def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, car
     f = np.linspace(0.0, 1.0, dense + 2)[1:-1]
     q = (tq[same, None, :] * (1 - f)[None, :, None] + tq[same + 1, None, :] * f[None, :, None]).reshape(-1, 6)
     owner = np.repeat(same, dense)
-    frames = fk_frames(dh, q)
+    frames = fk_frames(dh, q, base)
     det = np.abs(jacobian_det(frames))
     for i in np.unique(owner[det <= eps]) if cartesian else []:
         rep.add("between_samples", f"singular between samples {i} and {i + 1} (segment {seg[i]})")
+    caps = capsules(frames, dh, model, k, robot, radii)
     if self_pairs:
-        _check_self(frames, dh, model, k, radii, self_pairs, seg, owner, rep)
+        _check_self(caps, self_pairs, owner, rep)
     for j, ob in enumerate(obstacles):
-        for a, b, link, label in segment_points(frames, dh, model, k):
-            r = radii[link - 1]
-            if ob["kind"] == "sphere":
-                dist, lim = point_segment_distance(_vec(ob["center"], 3)[None, :], a, b), r + ob["radius"]
-            elif ob["kind"] == "box":
-                c, h = _vec(ob["center"], 3), _vec(ob["half_extents"], 3)
-                dist, lim = segment_box_distance(a, b, c - h, c + h), r
-            else:
+        for a, b, link, label, r in caps:
+            got = segment_obstacle_distance(a, b, ob)
+            if got is None:
                 continue
+            dist, lim = got[0], r + got[1]
             hit = dist <= lim + CONTACT_TOL
             for i in np.unique(owner[hit]):
                 sel = hit & (owner == i)
@@ -650,9 +771,10 @@ def _check_between(dh, tq, seg, obstacles, model, k, radii, eps, dense, rep, car
                 )
 
 
-def _jacobian(frames: np.ndarray) -> np.ndarray:
-    """Geometric Jacobian (world frame, at the frame-6 origin), shape (N, 6, 6), columns per joint."""
-    p = frames[:, 6, :3, 3]
+def _jacobian(frames: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
+    """Geometric Jacobian (world frame, at points `p`, default the frame-6 origin), shape (N, 6, 6),
+    columns per joint."""
+    p = frames[:, 6, :3, 3] if p is None else p
     z = frames[:, 1:7, :3, 2]
     o = frames[:, 1:7, :3, 3]
     return np.concatenate([np.cross(z, p[:, None, :] - o), z], axis=2).transpose(0, 2, 1)
@@ -677,20 +799,24 @@ def find_valid_configuration(doc: dict, position, rpy_deg, seeds: int = 400, rng
     qmin = np.array([r["min_deg"] for r in robot["dh"]], dtype=float)
     qmax = np.array([r["max_deg"] for r in robot["dh"]], dtype=float)
     radii = _vec(robot.get("link_radii") or [robot["link_radius"]] * 6, 6)
+    base = frame_matrix(robot.get("base"))
+    tool = frame_matrix(robot.get("tool"))
     goal_p = _vec(position, 3)
     goal_r = rpy_matrix(_vec(rpy_deg, 3))
     rng = np.random.default_rng(rng_seed)
     q = np.radians(rng.uniform(np.maximum(qmin, -180), np.minimum(qmax, 180), (seeds, 6)))
     for it in range(300):
-        f = fk_frames(dh, np.degrees(q))
-        e = np.concatenate([goal_p - f[:, 6, :3, 3], _rot_log(goal_r @ np.transpose(f[:, 6, :3, :3], (0, 2, 1)))], 1)
-        j = _jacobian(f)
+        f = fk_frames(dh, np.degrees(q), base)
+        ee = f[:, 6] @ tool
+        e = np.concatenate([goal_p - ee[:, :3, 3], _rot_log(goal_r @ np.transpose(ee[:, :3, :3], (0, 2, 1)))], 1)
+        j = _jacobian(f, ee[:, :3, 3])
         lam2 = 1e-4 if it < 250 else 1e-10
         dq = np.einsum("nji,nj->ni", j, np.linalg.solve(j @ j.transpose(0, 2, 1) + lam2 * np.eye(6), e[:, :, None])[:, :, 0])
         n = np.linalg.norm(dq, axis=1, keepdims=True)
         q = q + dq * np.minimum(1.0, 0.5 / np.maximum(n, 1e-300))
-    f = fk_frames(dh, np.degrees(q))
-    ok = (np.linalg.norm(f[:, 6, :3, 3] - goal_p, axis=1) < 1e-9) & (rotation_angle(f[:, 6, :3, :3], goal_r) < 1e-9)
+    f = fk_frames(dh, np.degrees(q), base)
+    ee = f[:, 6] @ tool
+    ok = (np.linalg.norm(ee[:, :3, 3] - goal_p, axis=1) < 1e-9) & (rotation_angle(ee[:, :3, :3], goal_r) < 1e-9)
     qd = np.degrees(q)
     # the 2π-equivalent nearest the middle of each joint's range
     mid = (qmin + qmax) / 2.0
@@ -698,12 +824,11 @@ def find_valid_configuration(doc: dict, position, rpy_deg, seeds: int = 400, rng
     ok &= np.all((qd >= qmin) & (qd <= qmax), axis=1)
     ok &= np.abs(jacobian_det(f)) > float(robot["singularity_eps"])
     for ob in doc.get("obstacles", []):
-        for a, b, link, _ in segment_points(f, dh, robot.get("collision_model", "full"), float(robot.get("safety_factor", 1.0))):
-            if ob["kind"] == "sphere":
-                ok &= point_segment_distance(_vec(ob["center"], 3)[None, :], a, b) > radii[link - 1] + ob["radius"]
-            elif ob["kind"] == "box":
-                c, h = _vec(ob["center"], 3), _vec(ob["half_extents"], 3)
-                ok &= segment_box_distance(a, b, c - h, c + h) > radii[link - 1]
+        kf = float(robot.get("safety_factor", 1.0))
+        for a, b, link, _, r in capsules(f, dh, robot.get("collision_model", "full"), kf, robot, radii):
+            got = segment_obstacle_distance(a, b, ob)
+            if got is not None:
+                ok &= got[0] > r + got[1]
     hits = np.nonzero(ok)[0]
     return qd[hits[0]] if len(hits) else None
 

@@ -423,12 +423,19 @@ def test_huge_values_are_echoed_in_exponent_form() -> None:
 # 10. Slow settings: progress beyond Phase 1, a work budget ------------------------------------
 
 
-def test_progress_reports_pruning_and_phase2_with_every_search() -> None:
+def test_progress_reports_phase2_with_astar_and_pruning_with_dyna_q() -> None:
     scene = rpp.Scene.from_toml(str(EXP3), search="astar")
     seen: list[dict] = []
     rpp.plan(scene, progress=seen.append)
     stages = {p["stage"] for p in seen}
-    assert stages == {"prune", "phase2"}, stages  # A* reports no episodes
+    # A* reports no episodes, and prunes lazily (SPEC §8.2), a few states per expansion: no stage.
+    assert stages == {"phase2"}, stages
+    dyna: list[dict] = []
+    try:
+        rpp.plan(rpp.Scene.from_toml(str(EXP3), episodes=200), progress=dyna.append)
+    except rpp.PlanningError:
+        pass  # 200 episodes may not converge; the stages before are what this checks
+    assert {"phase1", "prune"} <= {p["stage"] for p in dyna}
     last = [p for p in seen if p["stage"] == "phase2"][-1]
     assert last["done"] == last["total"] > 0
     assert all(0 <= p["done"] <= p["total"] for p in seen)

@@ -110,6 +110,8 @@ def toml_value(v) -> str:
         return json.dumps(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + " }"
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 
@@ -298,8 +300,58 @@ def custom_scenes() -> list[dict]:
     return out
 
 
+def mounted_scenes() -> list[dict]:
+    """SPEC §8.4: the ur5 preset on a pedestal (base off the origin, turned) with a gripper (tool
+    offset and turned, tool_radius, two finger capsules). Not pinned by the regression guard (new
+    robot keys); planned and checked with base and tool applied by the checker."""
+    out = []
+    for j in range(3):
+        rng = random.Random(9500 + j)
+        base = [0.2 * j, -0.1 * j, 0.4]
+        lo = [base[0] - 0.7, base[1] - 0.7, 0.0]
+
+        def point():
+            while True:
+                p = [round(lo[0] + 0.1 * rng.randrange(15), 10), round(lo[1] + 0.1 * rng.randrange(15), 10),
+                     round(0.1 * rng.randrange(3, 10), 10)]
+                r = math.dist(p, base)
+                if 0.35 < r < 0.75 and max(abs(p[0] - base[0]), abs(p[1] - base[1])) > 0.2:
+                    return p
+
+        start = point()
+        target = point()
+        while target == start:
+            target = point()
+        out.append(
+            {
+                "name": f"ur5-pedestal{j}",
+                "seed": 2,
+                "robot": {
+                    "preset": "ur5",
+                    "link_radius": 0.05,
+                    "base": {"position": base, "rpy_deg": [0.0, 0.0, 30.0 * j]},
+                    "tool": {"position": [0.0, 0.02 * j, 0.12], "rpy_deg": [0.0, 0.0, 15.0 * j]},
+                    "tool_radius": 0.025,
+                    "tool_capsules": [
+                        {"a": [0.0, 0.03, -0.04], "b": [0.0, 0.03, 0.0], "radius": 0.01},
+                        {"a": [0.0, -0.03, -0.04], "b": [0.0, -0.03, 0.0], "radius": 0.01},
+                    ],
+                },
+                "workspace": {"step": 0.1, "min": lo, "max": [lo[0] + 1.4, lo[1] + 1.4, 1.0]},
+                "start": {"position": start},
+                "target": {"position": target, "rpy_deg": [180.0, 0.0, 45.0 * j]},
+                "obstacles": [
+                    {"kind": "box", "center": [base[0], base[1], 0.175], "half_extents": [0.12, 0.12, 0.175]},
+                ],
+                "planner": {"search": "astar", "posture_step_deg": 45.0},
+            }
+        )
+    return out
+
+
 N_GENERATED = 40
 CUSTOM = custom_scenes()
+MOUNTED = mounted_scenes()
 
 
 # ------------------------------------------------------------------------------------ CLI × checker
@@ -328,6 +380,23 @@ def test_custom_robot_plans_pass_the_checker(rpp_bin, tmp_path, scene):
     path.write_text(scene_toml(scene))
     rc, doc, err, _ = run_plan(rpp_bin, path, tmp_path / "plan.json")
     assert_plan_valid(rc, doc, err, path)
+
+
+@pytest.mark.parametrize("scene", MOUNTED, ids=[s["name"] for s in MOUNTED])
+def test_mounted_robot_plans_pass_the_checker(rpp_bin, tmp_path, scene):
+    path = tmp_path / f"{scene['name']}.toml"
+    path.write_text(scene_toml(scene))
+    rc, doc, err, _ = run_plan(rpp_bin, path, tmp_path / "plan.json")
+    assert rc == 0, f"{scene['name']}: exit {rc}: {err}"
+    assert_plan_valid(rc, doc, err, path)
+    assert "base" in doc["robot"] and "tool" in doc["robot"] and len(doc["robot"]["tool_capsules"]) == 2
+    # The checker really applies them: without the base (or the tool) the FK misses every node.
+    no_base = copy.deepcopy(doc)
+    del no_base["robot"]["base"]
+    assert "fk" in _kinds(pc.check_plan(no_base))
+    no_tool = copy.deepcopy(doc)
+    del no_tool["robot"]["tool"]
+    assert "fk" in _kinds(pc.check_plan(no_tool))
 
 
 def without_times(doc):
@@ -607,3 +676,56 @@ def test_cli_entry_point(good_plan, tmp_path):
     p.write_text(json.dumps(bad))
     r = subprocess.run([sys.executable, str(Path(pc.__file__)), str(p)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 1 and "path_length_m" in r.stdout
+
+
+# ------------------------------------------------------------ real cells (SPEC §8.2, §8.3)
+
+CELLS = sorted((ROOT / "scenes" / "cells").glob("*.toml"))
+
+
+@pytest.mark.parametrize("scene", CELLS, ids=[p.stem for p in CELLS])
+def test_cell_scene_plans_pass_the_checker(rpp_bin, tmp_path, scene):
+    """The bundled UR5 cells (rotated boxes, a MoveIt YAML, cylinders, a capsule; ends off the
+    lattice) plan with A* and pass the independent checker, ending exactly at the target."""
+    rc, doc, err, _ = run_plan(rpp_bin, scene, tmp_path / "plan.json", "--search", "astar")
+    assert rc == 0, f"{scene.name}: exit {rc}: {err}"
+    assert_plan_valid(rc, doc, err, scene)
+    assert doc["target"].get("anchor") is not None and doc["start"].get("anchor") is not None
+    assert doc["nodes"][-1]["position"] == doc["target"]["position"]
+    assert doc["nodes"][0]["position"] == doc["start"]["position"]
+    assert doc["metrics"]["target_pose_error"]["position_m"] <= 1e-9
+    assert doc["metrics"]["target_pose_error"]["rotation_deg"] <= 1e-9
+    kinds = {o["kind"] for o in doc["obstacles"]}
+    assert kinds & {"cylinder", "capsule"} or any(o.get("quat_xyzw") for o in doc["obstacles"])
+
+
+def test_segment_distance_to_rotated_box_cylinder_capsule():
+    """Worked by hand: a box turned 90° about z swaps its x and y extents; a cylinder along z; a
+    capsule's distance is to its axis segment minus nothing (the radius is returned apart)."""
+    a, b = np.array([[0.0, 0.5, 0.0]]), np.array([[0.0, 2.0, 0.0]])
+    box = {"kind": "box", "center": [0, 0, 0], "half_extents": [0.3, 0.1, 0.1]}
+    turned = dict(box, quat_xyzw=[0.0, 0.0, math.sin(math.pi / 4), math.cos(math.pi / 4)])
+    assert abs(pc.segment_obstacle_distance(a, b, box)[0][0] - 0.4) < 1e-9
+    assert abs(pc.segment_obstacle_distance(a, b, turned)[0][0] - 0.2) < 1e-9
+    cyl = {"kind": "cylinder", "center": [0, 0, 0], "radius": 0.2, "length": 1.0}
+    assert abs(pc.segment_obstacle_distance(a, b, cyl)[0][0] - 0.3) < 1e-9
+    cap = {"kind": "capsule", "a": [-1, 0, 0], "b": [1, 0, 0], "radius": 0.1}
+    d, extra = pc.segment_obstacle_distance(a, b, cap)
+    assert abs(d[0] - 0.5) < 1e-9 and extra == 0.1
+
+
+def test_checker_catches_a_bad_anchor_and_a_blocked_connector(rpp_bin, tmp_path):
+    scene = ROOT / "scenes" / "cells" / "shelf.toml"
+    rc, doc, err, _ = run_plan(rpp_bin, scene, tmp_path / "plan.json", "--search", "astar")
+    assert rc == 0, err
+
+    def far_anchor(d):
+        d["target"]["anchor"] = [v + 0.5 for v in d["target"]["anchor"]]
+
+    def cylinder_on_connector(d):
+        t, an = np.array(d["target"]["position"]), np.array(d["target"]["anchor"])
+        mid = ((t + an) / 2).tolist()
+        d["obstacles"].append({"kind": "cylinder", "center": mid, "radius": 0.002, "length": 0.01})
+
+    assert "nodes" in _kinds(_tamper(doc, far_anchor))
+    assert "obstacle" in _kinds(_tamper(doc, cylinder_on_connector))

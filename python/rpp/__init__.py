@@ -9,7 +9,9 @@ kinematics and collision model through numpy arrays. Angles are in degrees, leng
 >>> plan.joints.shape[1]
 6
 
-Plotting lives in :mod:`rpp.plot` (``pip install rpp[plot]`` for matplotlib).
+Plotting lives in :mod:`rpp.plot` (``pip install rpp[plot]`` for matplotlib), the animated 3D viewer
+in :mod:`rpp.viz` (``pip install rpp[viz]`` for Plotly), planning on a Ray cluster in
+:mod:`rpp.distributed` (``pip install rpp[ray]``).
 """
 
 from rpp._rpp import (
@@ -23,6 +25,7 @@ from rpp._rpp import (
     UnsupportedRobotError,
     __version__,
     check,
+    generate,
     plan,
     plan_many,
 )
@@ -38,6 +41,7 @@ __all__ = [
     "UnsupportedRobotError",
     "__version__",
     "check",
+    "generate",
     "plan",
     "plan_many",
 ]

@@ -1,7 +1,7 @@
 """Type stubs of the extension module ``rpp._rpp`` (every public name; see ``rpp.__all__``)."""
 
 from os import PathLike
-from typing import Any, Callable, Literal, Mapping, Sequence, TypedDict, final
+from typing import Any, Callable, Literal, Mapping, NotRequired, Sequence, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +30,15 @@ class _BlockedNode(TypedDict, total=False):
     failed_at: list[float]
     """Where Phase 2 failed, when that node (the Phase-1 goal) could not be blocked."""
 
+class _Capsules(TypedDict):
+    a: _FloatArray
+    """One end of each centre segment, ``(k, 3)`` (``(N, k, 3)`` for a batch), metres."""
+    b: _FloatArray
+    """The other end, same shape."""
+    radius: _FloatArray
+    link: npt.NDArray[np.int64]
+    label: list[str]
+
 class _LearningCurve(TypedDict):
     steps: npt.NDArray[np.int64]
     reached_goal: npt.NDArray[np.bool_]
@@ -43,6 +52,8 @@ class _Reachability(TypedDict):
     within_limits: int
     non_singular: int
     collision_free: int
+    anchor: NotRequired[list[float] | None]
+    """SPEC §8.2: present for an end off the lattice, its first anchor (None: no anchor)."""
 
 class _SceneReport(TypedDict):
     scene: str
@@ -103,7 +114,24 @@ class Robot:
         link_radius: float = 0.5,
         weights: Sequence[float] | None = None,
         name: str = "custom",
+        link_radii: Sequence[float] | None = None,
     ) -> Robot: ...
+    @staticmethod
+    def from_urdf(
+        path: str | PathLike[str],
+        base_link: str,
+        tip_link: str,
+        base: _ArrayLike | None = None,
+        tool: _ArrayLike | None = None,
+    ) -> Robot:
+        """The chain from `base_link` to `tip_link` of a URDF file (SPEC §8.4), mounted at `base`
+        (4x4 world pose of `base_link`) with `tool` (4x4 `tip_link` -> TCP)."""
+    @property
+    def base(self) -> _FloatArray:
+        """World pose of frame 0, (4, 4)."""
+    @property
+    def tool(self) -> _FloatArray:
+        """Flange (frame 6) -> tool centre point, (4, 4)."""
     @property
     def name(self) -> str: ...
     @property
@@ -116,6 +144,8 @@ class Robot:
         """``(6,)`` → ``(4, 4)``; ``(N, 6)`` → ``(N, 4, 4)``."""
     def frames(self, q_deg: _ArrayLike) -> _FloatArray:
         """Frames 0..6 at ``(6,)`` degrees, ``(7, 4, 4)``."""
+    def capsules(self, q_deg: _ArrayLike, collision_model: str = "full", safety_factor: float = 1.0) -> _Capsules:
+        """The collision capsules (SPEC §4) at ``(6,)`` or ``(N, 6)`` degrees, as the planner builds them."""
     def ik(self, pose: _ArrayLike) -> _FloatArray:
         """All solutions within the limits, ``(k, 6)`` degrees."""
     def ik_batch(self, poses_in: _ArrayLike) -> tuple[_FloatArray, npt.NDArray[np.int64]]:
@@ -201,3 +231,7 @@ def check(scene: Scene) -> _SceneReport:
 
 def plan_many(scenes: Sequence[Scene], threads: int | None = None) -> list[Plan | PlanningError]:
     """Plans many scenes with the GIL released; each entry is the scene's Plan or its PlanningError."""
+
+def generate(count: int, seed: int, robot: str = "paper-6dof", threads: int | None = None) -> list[Scene]:
+    """Random scenes (as ``rpp generate``): obstacles, a reachable collision-free start and target;
+    deterministic in ``seed`` on any ``threads``."""

@@ -36,6 +36,11 @@ pub enum Command {
     Check(CheckArgs),
     /// Plans many scenes at once: one plan JSON per scene in a directory, and summary.csv/summary.json.
     Batch(BatchArgs),
+    /// Writes random scenes (obstacles, a reachable start and target) as scene files, deterministic in the seed.
+    Generate(GenerateArgs),
+    /// Writes the animated 3D view of a plan JSON as one self-contained HTML file (runs the Python
+    /// package's viewer, `rpp.viz`: needs `pip install "rpp[viz]"`).
+    View(ViewArgs),
     /// Plans the paper's four experiments (scenes fp, exp1, exp2, exp3) and prints them beside the
     /// paper's Table 2 and §4.3 figures.
     Paper(PaperArgs),
@@ -47,6 +52,16 @@ pub struct FkArgs {
     /// Built-in robot (paper-6dof, ...).
     #[arg(long, value_name = "PRESET", default_value = "paper-6dof")]
     pub robot: String,
+    /// URDF file: use the chain from --base-link to --tip-link instead of --robot (SPEC §8.4); the
+    /// pose is `tip_link`'s in `base_link`.
+    #[arg(long, value_name = "FILE", requires_all = ["base_link", "tip_link"])]
+    pub urdf: Option<std::path::PathBuf>,
+    /// First link of the URDF chain (with --urdf).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    pub base_link: Option<String>,
+    /// Last link of the URDF chain (with --urdf).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    pub tip_link: Option<String>,
     /// Six joint angles in degrees, comma-separated (e.g. 0,-90,45,0,30,0).
     #[arg(long, value_name = "A,B,C,D,E,F", allow_hyphen_values = true, value_parser = parse_joints)]
     pub joints_deg: [f64; 6],
@@ -61,6 +76,16 @@ pub struct IkArgs {
     /// Built-in robot (paper-6dof, ...).
     #[arg(long, value_name = "PRESET", default_value = "paper-6dof")]
     pub robot: String,
+    /// URDF file: use the chain from --base-link to --tip-link instead of --robot (SPEC §8.4); the
+    /// pose is `tip_link`'s in `base_link`.
+    #[arg(long, value_name = "FILE", requires_all = ["base_link", "tip_link"])]
+    pub urdf: Option<std::path::PathBuf>,
+    /// First link of the URDF chain (with --urdf).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    pub base_link: Option<String>,
+    /// Last link of the URDF chain (with --urdf).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    pub tip_link: Option<String>,
     /// End-effector pose x,y,z,rx,ry,rz: position in metres, roll/pitch/yaw in degrees about the
     /// world X, Y, Z axes (R = Rz·Ry·Rx).
     #[arg(long, value_name = "X,Y,Z,RX,RY,RZ", allow_hyphen_values = true, value_parser = parse_pose)]
@@ -171,12 +196,27 @@ pub struct PlanArgs {
     /// the trajectory), arm.svg (the arm at every node).
     #[arg(long, value_name = "DIR")]
     pub svg: Option<PathBuf>,
+    /// Write the animated 3D view (self-contained HTML) here, as `rpp view` does; also for a failed
+    /// plan (obstacles and blocked nodes).
+    #[arg(long, value_name = "out.html")]
+    pub html: Option<PathBuf>,
     /// Scene overrides and threads.
     #[command(flatten)]
     pub run: RunArgs,
     /// Print neither the summary nor the progress bar (errors are still printed).
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `rpp view`.
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// Plan JSON (as `rpp plan -o` writes it, failed plans included).
+    #[arg(value_name = "PLAN.json")]
+    pub plan: PathBuf,
+    /// The HTML file to write (plotly.js embedded: opens offline, no server).
+    #[arg(short, long, value_name = "out.html")]
+    pub output: PathBuf,
 }
 
 /// `rpp check`.
@@ -208,6 +248,26 @@ pub struct BatchArgs {
     /// No progress bar and no summary table.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `rpp generate`.
+#[derive(Debug, Args)]
+pub struct GenerateArgs {
+    /// Number of scenes.
+    #[arg(long, value_name = "N")]
+    pub count: usize,
+    /// Seed: the same seed gives the same files, byte for byte, on any number of threads.
+    #[arg(long, value_name = "S")]
+    pub seed: u64,
+    /// Built-in robot of every scene.
+    #[arg(long, value_name = "PRESET", default_value = "paper-6dof")]
+    pub robot: String,
+    /// Directory for the scenes (`gen-<seed>-<index>.toml`; created if missing).
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    /// Worker threads (default: one per core). The scenes do not depend on it.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
 }
 
 /// `rpp paper`.

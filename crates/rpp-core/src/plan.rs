@@ -6,10 +6,10 @@ use crate::config::{
 };
 pub use crate::pose::clean;
 use crate::pose::{pose_from_xyz_rpy, rpy_to_rotation, wrap_deg};
-use crate::robot::{DhRowDeg, Robot};
+use crate::robot::{DhRowDeg, Robot, ToolCapsule};
 use crate::search::dyna_q::EpisodeStats;
 use nalgebra::UnitQuaternion;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
 
@@ -17,7 +17,7 @@ use std::fmt;
 pub const FORMAT: &str = "rpp-plan/1";
 
 /// The robot block: enough to check a plan on its own.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobotInfo {
     /// Preset or scene name of the arm.
     pub name: String,
@@ -33,8 +33,26 @@ pub struct RobotInfo {
     pub collision_model: CollisionModel,
     /// Safety factor k.
     pub safety_factor: f64,
-    /// Singular when `|det J| <= singularity_eps`.
+    /// Singular when `|det J| <= singularity_eps`, m³ (SPEC §8.4: the value used, scaled default
+    /// or the scene's).
     pub singularity_eps: f64,
+    /// World pose of DH frame 0 (SPEC §8.4; for a URDF arm the scene's `base` times the
+    /// conversion's `urdf.dh_base`); absent when it is the identity.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub base: Option<FrameInfo>,
+    /// DH frame 6 -> TCP (for a URDF arm `urdf.dh_flange` times the scene's `tool`); absent when
+    /// the identity.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tool: Option<FrameInfo>,
+    /// Radius of the capsule O6 -> TCP, metres; absent when none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tool_radius: Option<f64>,
+    /// Tool capsules in the tool frame; absent when none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tool_capsules: Option<Vec<ToolCapsule>>,
+    /// The URDF the arm came from; absent for a preset or DH table.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub urdf: Option<UrdfInfo>,
     /// Per-joint speed limits the trajectory was timed with, deg/s (SPEC §8.6).
     pub max_velocity_deg_s: [f64; 6],
     /// Per-joint acceleration limits the trajectory was timed with, deg/s² (SPEC §8.6).
@@ -44,6 +62,53 @@ pub struct RobotInfo {
     /// (adjacent, or at a distance fixed by the arm's design), as segment labels. Absent when off.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub self_collision_exempt: Option<Vec<[String; 2]>>,
+}
+
+/// A rigid transform as files give it: position (m) and SPEC §2 RPY (degrees).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FrameInfo {
+    /// Metres.
+    pub position: [f64; 3],
+    /// Degrees, SPEC §2.
+    pub rpy_deg: [f64; 3],
+}
+
+impl FrameInfo {
+    /// The transform's position and RPY.
+    pub fn new(t: &nalgebra::Isometry3<f64>) -> Self {
+        let a = crate::pose::pose_to_array_deg(t);
+        FrameInfo { position: [a[0], a[1], a[2]], rpy_deg: [clean(a[3]), clean(a[4]), clean(a[5])] }
+    }
+}
+
+/// One moving joint of a URDF chain, fixed joints folded in (`robot::urdf::UrdfJoint`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UrdfJointInfo {
+    /// URDF joint name.
+    pub name: String,
+    /// Joint frame in the previous moving joint's child link (in `base_link` for the first).
+    pub origin: FrameInfo,
+    /// Unit axis in the joint frame.
+    pub axis: [f64; 3],
+}
+
+/// The URDF block of the robot (SPEC §8.4).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UrdfInfo {
+    /// The file as the scene names it.
+    pub file: String,
+    /// First link of the chain.
+    pub base_link: String,
+    /// Last link of the chain.
+    pub tip_link: String,
+    /// DH frame 0 in `base_link`.
+    pub dh_base: FrameInfo,
+    /// `tip_link` in DH frame 6.
+    pub dh_flange: FrameInfo,
+    /// The six moving joints from the base out.
+    pub chain: Vec<UrdfJointInfo>,
+    /// `tip_link` in the child link of the sixth joint.
+    pub tip: FrameInfo,
 }
 
 impl RobotInfo {
@@ -58,6 +123,28 @@ impl RobotInfo {
             collision_model,
             safety_factor,
             singularity_eps,
+            base: (*robot.base() != nalgebra::Isometry3::identity()).then(|| FrameInfo::new(robot.base())),
+            tool: (*robot.tool() != nalgebra::Isometry3::identity()).then(|| FrameInfo::new(robot.tool())),
+            tool_radius: (robot.tool_radius() > 0.0).then_some(robot.tool_radius()),
+            tool_capsules: (!robot.tool_capsules().is_empty()).then(|| robot.tool_capsules().to_vec()),
+            urdf: robot.urdf_source().map(|u| UrdfInfo {
+                file: u.file.clone(),
+                base_link: u.base_link.clone(),
+                tip_link: u.tip_link.clone(),
+                dh_base: FrameInfo::new(&u.dh_base),
+                dh_flange: FrameInfo::new(&u.dh_flange),
+                chain: u
+                    .chain
+                    .joints
+                    .iter()
+                    .map(|j| UrdfJointInfo {
+                        name: j.name.clone(),
+                        origin: FrameInfo::new(&j.origin),
+                        axis: [j.axis.x, j.axis.y, j.axis.z],
+                    })
+                    .collect(),
+                tip: FrameInfo::new(&u.chain.tip),
+            }),
             max_velocity_deg_s: robot.max_velocity().map(|v| clean(v.to_degrees())),
             max_acceleration_deg_s2: robot.max_acceleration().map(|a| clean(a.to_degrees())),
 
@@ -67,7 +154,7 @@ impl RobotInfo {
 }
 
 /// The planner block.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlannerInfo {
     /// Phase-1 search.
     pub search: SearchKind,
@@ -82,10 +169,10 @@ pub struct PlannerInfo {
     /// Largest joint change between samples, degrees.
     pub max_joint_step_deg: f64,
     /// Post-processing after Phase 2 (SPEC §8.6); omitted when `none`.
-    #[serde(skip_serializing_if = "is_no_smoothing")]
+    #[serde(skip_serializing_if = "is_no_smoothing", default)]
     pub smoothing: Smoothing,
     /// Corner blend radius, metres (SPEC §8.6); omitted when 0.
-    #[serde(skip_serializing_if = "is_zero")]
+    #[serde(skip_serializing_if = "is_zero", default)]
     pub blend_radius_m: f64,
     /// RNG seed.
     pub seed: u64,
@@ -122,7 +209,7 @@ pub struct PlannerInfo {
 /// An obstacle as the plan JSON writes it (SPEC §7, §8.8): one primitive, world frame, metres. `name`
 /// only when the scene gave one; `quat_xyzw` (ROS order) only for an oriented box (never for an
 /// axis-aligned one, so such scenes write exactly what they always did) and always for a cylinder.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum ObstacleInfo {
     /// A ball.
@@ -205,26 +292,34 @@ impl From<&Obstacle> for ObstacleInfo {
 }
 
 /// The start block: a position, and in FP mode the given orientation.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StartInfo {
     /// Position, metres.
     pub position: [f64; 3],
     /// Orientation (FP mode only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rpy_deg: Option<[f64; 3]>,
+    /// The lattice point the start is joined to (SPEC §8.2), present when the start is off the
+    /// lattice (of the last Phase-1 run, on failure).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub anchor: Option<[f64; 3]>,
 }
 
 /// The target block.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TargetInfo {
     /// Position, metres.
     pub position: [f64; 3],
     /// Orientation, degrees.
     pub rpy_deg: [f64; 3],
+    /// The lattice point the target is joined to (SPEC §8.2), present when the target is off the
+    /// lattice.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub anchor: Option<[f64; 3]>,
 }
 
 /// What every plan document carries, success or failure.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlanHeader {
     /// The scene's `name` (the file stem when it has none).
     pub scene: String,
@@ -243,7 +338,7 @@ pub struct PlanHeader {
 }
 
 /// One node of the path, in execution order.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Node {
     /// Lattice position, metres.
     pub position: [f64; 3],
@@ -254,7 +349,7 @@ pub struct Node {
 }
 
 /// One trajectory sample.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     /// Segment k runs from node k to node k+1.
     pub segment: usize,
@@ -268,7 +363,7 @@ pub struct Sample {
 }
 
 /// How far the reached pose is from the target.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PoseError {
     /// Position error, metres.
     pub position_m: f64,
@@ -277,7 +372,7 @@ pub struct PoseError {
 }
 
 /// Phase-1 figures.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Phase1Metrics {
     /// The search used.
     pub search: SearchKind,
@@ -298,7 +393,7 @@ pub struct Phase1Metrics {
 }
 
 /// Global Phase 2's figures (SPEC §8.1, §8.8).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Phase2Metrics {
     /// Vertices, (orientation, Θ) pairs, of the graph of the last Phase-1 path (all layers).
     pub vertices: usize,
@@ -315,7 +410,7 @@ pub struct Phase2Metrics {
 }
 
 /// Plan metrics (SPEC §7).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// Cartesian length of the node path, metres.
     pub path_length_m: f64,
@@ -361,7 +456,7 @@ pub struct Metrics {
 }
 
 /// What smoothing changed: the placed path's figures before it (the plan's own metrics are after).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SmoothingMetrics {
     /// Nodes before smoothing.
     pub nodes_before: usize,
@@ -486,7 +581,41 @@ struct PlanDoc<'a> {
     metrics: &'a Metrics,
 }
 
+/// What [`Plan::from_json`] reads: the document of [`Plan::to_json`] (`error` and any other field
+/// the header does not name are ignored).
+#[derive(Deserialize)]
+struct OwnedPlanDoc {
+    format: String,
+    status: String,
+    #[serde(flatten)]
+    header: PlanHeader,
+    nodes: Vec<Node>,
+    trajectory: Vec<Sample>,
+    metrics: Metrics,
+}
+
 impl Plan {
+    /// The plan of a document written by [`Plan::to_json`] (`format` [`FORMAT`], `status: "ok"`):
+    /// `from_json(p.to_json())?.to_json() == p.to_json()`. The learning curve is not in the
+    /// document; it comes back empty (Python's pickle carries it beside the JSON).
+    pub fn from_json(text: &str) -> crate::error::Result<Plan> {
+        let bad = |m: String| crate::error::RppError::InvalidInput(format!("not a plan document: {m}"));
+        let doc: OwnedPlanDoc = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
+        if doc.format != FORMAT {
+            return Err(bad(format!("`format` is {:?}, expected {FORMAT:?}", doc.format)));
+        }
+        if doc.status != "ok" {
+            return Err(bad(format!("`status` is {:?}, expected \"ok\"", doc.status)));
+        }
+        Ok(Plan {
+            header: doc.header,
+            nodes: doc.nodes,
+            trajectory: doc.trajectory,
+            metrics: doc.metrics,
+            learning_curve: Vec::new(),
+        })
+    }
+
     /// The tool point (world frame, metres) at every trajectory sample, by `robot`'s FK.
     pub fn tool_path(&self, robot: &Robot) -> Vec<[f64; 3]> {
         self.trajectory

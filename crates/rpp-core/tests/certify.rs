@@ -200,13 +200,41 @@ fn certificate_rejects_a_sweep_through_a_sphere_between_samples() {
 
 #[test]
 fn certificate_accepts_a_motion_far_from_everything() {
-    let robot = Robot::preset("ur5").unwrap();
-    let world = CollisionWorld::new(vec![Obstacle::sphere(Point3::new(3.0, 3.0, 3.0), 0.1)]).unwrap();
-    let c = CollisionChecker::new(robot, world, CollisionModel::Full, 1.0).unwrap();
-    let qa = [-0.3, -1.2, 1.0, -1.0, 1.2, 0.0];
-    let qb = [0.3, -1.0, 1.1, -1.2, 1.0, 0.5];
-    let params = MotionParams::default();
-    assert!(joint_motion(&c, &params, &qa, &qb).is_ok());
+    // Every envelope: the paper's five blocks and a tool capsule leave unused capsule slots, which
+    // must not read as contact.
+    let tooled = Robot::preset("ur5").unwrap().with_tool_geometry(0.02, Vec::new()).unwrap();
+    for (robot, model) in [
+        (Robot::preset("ur5").unwrap(), CollisionModel::Full),
+        (Robot::preset("ur5").unwrap(), CollisionModel::Paper),
+        (tooled, CollisionModel::Full),
+    ] {
+        let world = CollisionWorld::new(vec![Obstacle::sphere(Point3::new(3.0, 3.0, 3.0), 0.1)]).unwrap();
+        let c = CollisionChecker::new(robot, world, model, 1.0).unwrap();
+        let qa = [-0.3, -1.2, 1.0, -1.0, 1.2, 0.0];
+        let qb = [0.3, -1.0, 1.1, -1.2, 1.0, 0.5];
+        let params = MotionParams::default();
+        assert!(joint_motion(&c, &params, &qa, &qb).is_ok(), "{model:?}, {} capsules", c.capsules(&qa).len());
+    }
+}
+
+#[test]
+fn halving_certifies_a_long_free_motion_with_every_envelope() {
+    // One long interval (δ of several metres) near a sphere 2.6 m from the base, which no point of a
+    // UR5 (reach under 1 m) comes near: not certified at once, so the halving decides, and the
+    // midpoints' profiles must not read unused capsule slots as contact.
+    let tooled = Robot::preset("ur5").unwrap().with_tool_geometry(0.02, Vec::new()).unwrap();
+    for (robot, model) in [
+        (Robot::preset("ur5").unwrap(), CollisionModel::Full),
+        (Robot::preset("ur5").unwrap(), CollisionModel::Paper),
+        (tooled, CollisionModel::Full),
+    ] {
+        let world = CollisionWorld::new(vec![Obstacle::sphere(Point3::new(1.5, 1.5, 1.5), 0.1)]).unwrap();
+        let c = CollisionChecker::new(robot, world, model, 1.0).unwrap();
+        let qa = [-1.0, -1.2, 1.0, -1.0, 1.2, 0.0];
+        let qb = [1.0, 0.3, -0.5, 0.0, 0.2, 1.0];
+        let params = MotionParams { certify_depth: 12, ..MotionParams::default() };
+        assert_eq!(certify_samples(&c, &params, &[qa, qb]), Ok(()), "{model:?}");
+    }
 }
 
 /// Benchmark (run by hand: `cargo test --release -p rpp-core --test certify -- --ignored --nocapture`):

@@ -23,16 +23,14 @@ fn exp3(set: &[(&str, toml::Value)]) -> Result<Problem, RppError> {
 }
 
 #[test]
-fn pruning_and_phase2_report_progress_with_astar() {
+fn phase2_reports_progress_with_astar() {
+    // A* prunes lazily (SPEC §8.2: only the states it looks at, a few per expansion), so it has no
+    // pruning stage to report; Dyna-Q's eager pruning does (next test).
     let problem = exp3(&[]).unwrap();
     let mut seen: Vec<PlanProgress> = Vec::new();
     let mut record = |p: PlanProgress| seen.push(p);
     plan_with(&problem, PlanOptions { progress: Some(&mut record), ..PlanOptions::default() }).unwrap();
     let of = |s: Stage| seen.iter().filter(|p| p.stage == s).copied().collect::<Vec<_>>();
-    let prune = of(Stage::Prune);
-    assert_eq!(prune.first().map(|p| p.done), Some(0));
-    assert!(prune.iter().all(|p| p.total == problem.lattice().len() && p.done <= p.total));
-    assert!(prune.iter().any(|p| p.done == p.total), "pruning reports its end");
     let phase2 = of(Stage::Phase2);
     assert!(phase2.len() >= 2, "{phase2:?}");
     // Every Phase-2 pass (one per alternation) ends at its total, counts never go down within a pass.
@@ -51,6 +49,10 @@ fn dyna_q_progress_counts_episodes_in_done() {
     let _ = plan_with(&problem, PlanOptions { progress: Some(&mut record), ..PlanOptions::default() }).unwrap();
     let p1: Vec<_> = seen.iter().filter(|p| p.stage == Stage::Phase1).collect();
     assert!(!p1.is_empty() && p1.iter().all(|p| p.done == p.episode && p.total == 300));
+    let prune: Vec<_> = seen.iter().filter(|p| p.stage == Stage::Prune).collect();
+    assert_eq!(prune.first().map(|p| p.done), Some(0));
+    assert!(prune.iter().all(|p| p.total == problem.lattice().len() && p.done <= p.total));
+    assert!(prune.iter().any(|p| p.done == p.total), "pruning reports its end");
 }
 
 /// Sets `cancel` after `after` on another thread; returns how long the plan took to stop after it.

@@ -5,12 +5,14 @@ use crate::convert::{
     config_deg, configs_array_deg, map_configs_deg, pose_from_rows, pose_rows, poses, poses_array, ArrayIn,
 };
 use crate::errors::{guard, IntoPyResult};
-use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::ndarray::{Array1, Array2, Array3, Axis};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rpp_core::batch::{LimitedIk, MAX_BRANCHES};
+use rpp_core::collision::{CollisionChecker, CollisionWorld};
+use rpp_core::config::CollisionModel;
 use rpp_core::robot::presets::PAPER_WEIGHTS;
 use rpp_core::robot::DhRowDeg;
 use rpp_core::{DhJoint, Robot};
@@ -21,6 +23,9 @@ const PARALLEL_MIN: usize = 256;
 
 /// Poses per Rayon task in `ik_batch` (~0.1 ms of work: coarse enough that scheduling is noise).
 const IK_CHUNK: usize = 256;
+
+/// Configurations per Rayon task in `capsules`.
+const CAPSULE_CHUNK: usize = 512;
 
 /// `(solutions, counts)` of `ik_batch`.
 type IkBatch<'py> = (Bound<'py, PyArray3<f64>>, Bound<'py, PyArray1<i64>>);
@@ -48,15 +53,18 @@ impl PyRobot {
     }
 
     /// An arm from six DH rows, each `(alpha_deg, a, d, offset_deg, min_deg, max_deg)` or a dict
-    /// with those keys (`offset_deg` may be left out of a dict: 0).
+    /// with those keys (`offset_deg` may be left out of a dict: 0). `link_radii` (six capsule
+    /// radii, metres), when given, replaces `link_radius` link by link, as a plan JSON's
+    /// `robot.link_radii` does.
     #[staticmethod]
-    #[pyo3(signature = (rows, link_radius = 0.5, weights = None, name = "custom"))]
+    #[pyo3(signature = (rows, link_radius = 0.5, weights = None, name = "custom", link_radii = None))]
     fn from_dh(
         py: Python<'_>,
         rows: &Bound<'_, PyAny>,
         link_radius: f64,
         weights: Option<[f64; 6]>,
         name: &str,
+        link_radii: Option<[f64; 6]>,
     ) -> PyResult<Self> {
         let rows: Vec<Bound<'_, PyAny>> = rows.try_iter()?.collect::<PyResult<_>>()?;
         if rows.len() != 6 {
@@ -68,8 +76,52 @@ impl PyRobot {
             let row = dh_row(py, row).map_err(msg)?;
             joints[i] = row.to_joint().map_err(|(k, m)| msg(format!("`{k}` {m}")))?;
         }
-        let robot = Robot::new(name, joints, link_radius, weights.unwrap_or(PAPER_WEIGHTS)).py()?;
+        let robot = Robot::new(name, joints, link_radius, weights.unwrap_or(PAPER_WEIGHTS))
+            .and_then(|r| match link_radii {
+                Some(radii) => r.with_link_radii(radii),
+                None => Ok(r),
+            })
+            .py()?;
         Ok(PyRobot { inner: robot })
+    }
+
+    /// The chain from `base_link` to `tip_link` of a URDF file (SPEC §8.4: six revolute or
+    /// continuous joints, fixed joints folded in, its limits and velocity limits), mounted at `base`
+    /// (4×4 world pose of `base_link`, default identity) with `tool` (4×4 `tip_link` → TCP).
+    #[staticmethod]
+    #[pyo3(signature = (path, base_link, tip_link, base = None, tool = None))]
+    fn from_urdf(
+        path: std::path::PathBuf,
+        base_link: &str,
+        tip_link: &str,
+        base: Option<Vec<Vec<f64>>>,
+        tool: Option<Vec<Vec<f64>>>,
+    ) -> PyResult<Self> {
+        let frame = |m: Option<Vec<Vec<f64>>>, what: &str| -> PyResult<rpp_core::nalgebra::Isometry3<f64>> {
+            let Some(m) = m else { return Ok(rpp_core::nalgebra::Isometry3::identity()) };
+            if m.len() != 4 || m.iter().any(|r| r.len() != 4) {
+                return Err(PyValueError::new_err(format!("{what} must be a 4x4 matrix")));
+            }
+            let flat: Vec<f64> = m.into_iter().flatten().collect();
+            pose_from_rows(&flat).map_err(|why| PyValueError::new_err(format!("{what} is not a rigid transform: {why}")))
+        };
+        let (base, tool) = (frame(base, "base")?, frame(tool, "tool")?);
+        let robot = guard(|| rpp_core::robot::urdf::robot_from_urdf_mounted(&path, base_link, tip_link, base, tool))?;
+        Ok(PyRobot { inner: robot })
+    }
+
+    /// World pose of frame 0, `(4, 4)` (SPEC §8.4 `base`; the identity unless mounted).
+    #[getter]
+    fn base<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let rows = pose_rows(self.inner.base());
+        Array2::from_shape_vec((4, 4), rows.to_vec()).expect("4x4").into_pyarray(py)
+    }
+
+    /// Flange (frame 6) → tool centre point, `(4, 4)` (SPEC §8.4 `tool`).
+    #[getter]
+    fn tool<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let rows = pose_rows(self.inner.tool());
+        Array2::from_shape_vec((4, 4), rows.to_vec()).expect("4x4").into_pyarray(py)
     }
 
     /// Name of the arm.
@@ -121,6 +173,57 @@ impl PyRobot {
     fn frames<'py>(&self, py: Python<'py>, q_deg: ArrayIn<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let q = config_deg(&q_deg, "q_deg")?;
         Ok(poses_array(&self.inner.frames(&q)).into_pyarray(py))
+    }
+
+    /// The arm's collision capsules (SPEC §4) as the planner builds them, at a `(6,)` configuration
+    /// in degrees or at each row of `(N, 6)`: `collision_model` is `"full"` or `"paper"` and
+    /// `safety_factor` the paper's k >= 1 (a plan JSON's `robot.collision_model` and
+    /// `robot.safety_factor`). Returns a dict: `a` and `b`, the ends of each centre segment
+    /// (`(k, 3)`, or `(N, k, 3)` for a batch; metres, world frame, k applied); `radius` `(k,)`
+    /// metres; `link` `(k,)` the DH link (1-based) each envelops; `label` the k segment names
+    /// (`"O2->M2"`). Zero-length segments are left out, so k <= 7 and depends only on the DH table.
+    #[pyo3(signature = (q_deg, collision_model = "full", safety_factor = 1.0))]
+    fn capsules<'py>(
+        &self,
+        py: Python<'py>,
+        q_deg: ArrayIn<'py>,
+        collision_model: &str,
+        safety_factor: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        // The core's own spelling of the model names (serde), so no list of names lives here.
+        let model: CollisionModel =
+            serde_json::from_value(serde_json::Value::String(collision_model.into())).map_err(|_| {
+                PyValueError::new_err(format!("collision_model must be \"full\" or \"paper\", got {collision_model:?}"))
+            })?;
+        let world = CollisionWorld::new(Vec::new()).py()?;
+        let checker = CollisionChecker::new(self.inner.clone(), world, model, safety_factor).py()?;
+        let at_zero = checker.capsules(&[0.0; 6]);
+        let k = at_zero.len();
+        let fill = |q: &[f64; 6], out: &mut [f64]| {
+            for (c, o) in checker.capsules(q).iter().zip(out.chunks_exact_mut(6)) {
+                o[..3].copy_from_slice(c.a.coords.as_slice());
+                o[3..].copy_from_slice(c.b.coords.as_slice());
+            }
+        };
+        // A degenerate arm has no capsule; one ignored slot per row keeps the rows' shape checks.
+        let width = (6 * k).max(1);
+        let (mut flat, n, batched) =
+            map_configs_deg(py, &q_deg, "q_deg", width, CAPSULE_CHUNK, PARALLEL_MIN, f64::NAN, fill)?;
+        flat.truncate(n * 6 * k);
+        let ends = Array3::from_shape_vec((n * k, 2, 3), flat).expect("two ends per capsule");
+        let (a, b) = (ends.index_axis(Axis(1), 0).to_owned(), ends.index_axis(Axis(1), 1).to_owned());
+        let d = PyDict::new(py);
+        if batched {
+            d.set_item("a", a.into_shape_with_order((n, k, 3)).expect("k per row").into_pyarray(py))?;
+            d.set_item("b", b.into_shape_with_order((n, k, 3)).expect("k per row").into_pyarray(py))?;
+        } else {
+            d.set_item("a", a.into_pyarray(py))?;
+            d.set_item("b", b.into_pyarray(py))?;
+        }
+        d.set_item("radius", Array1::from_iter(at_zero.iter().map(|c| c.radius)).into_pyarray(py))?;
+        d.set_item("link", Array1::from_iter(at_zero.iter().map(|c| c.link as i64)).into_pyarray(py))?;
+        d.set_item("label", at_zero.iter().map(|c| c.label).collect::<Vec<_>>())?;
+        Ok(d)
     }
 
     /// Every IK solution of a `(4, 4)` pose within the joint limits, `(k, 6)` degrees, in the
@@ -195,46 +298,73 @@ impl PyRobot {
 
     /// The arm rebuilt from the state of `__reduce__` (pickle's and `copy`'s way back).
     #[staticmethod]
+    #[allow(clippy::too_many_arguments)]
     fn _from_state(
         name: &str,
         joints_json: &str,
         radii: [f64; 6],
         weights: [f64; 6],
         tool: [f64; 7],
+        base: [f64; 7],
+        geometry_json: &str,
+        limits: ([f64; 6], [f64; 6]),
     ) -> PyResult<Self> {
         let joints: [DhJoint; 6] = serde_json::from_str(joints_json)
             .map_err(|e| PyValueError::new_err(format!("bad pickled robot joints: {e}")))?;
-        let [x, y, z, qi, qj, qk, qw] = tool;
-        let rot =
-            rpp_core::nalgebra::UnitQuaternion::from_quaternion(rpp_core::nalgebra::Quaternion::new(qw, qi, qj, qk));
-        let tool = rpp_core::nalgebra::Isometry3::from_parts(rpp_core::nalgebra::Translation3::new(x, y, z), rot);
+        let (tool_radius, capsules): (f64, Vec<rpp_core::robot::ToolCapsule>) = serde_json::from_str(geometry_json)
+            .map_err(|e| PyValueError::new_err(format!("bad pickled tool geometry: {e}")))?;
         let robot = Robot::new(name, joints, 0.0, weights)
             .and_then(|r| r.with_link_radii(radii))
-            .and_then(|r| r.with_tool(tool))
+            .and_then(|r| r.with_tool(isometry_from_state(tool)))
+            .and_then(|r| r.with_base(isometry_from_state(base)))
+            .and_then(|r| r.with_tool_geometry(tool_radius, capsules))
+            .and_then(|r| r.with_speed_limits(limits.0, limits.1))
             .py()?;
         Ok(PyRobot { inner: robot })
     }
 
-    /// Pickle and `copy`: name, the DH joints in radians (as JSON, exact), radii, weights and the
-    /// tool (translation and quaternion `i, j, k, w`).
-    #[allow(clippy::type_complexity)]
-    fn __reduce__<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyAny>, (String, String, [f64; 6], [f64; 6], [f64; 7]))> {
+    /// Pickle and `copy`: name, the DH joints in radians (as JSON, exact), radii, weights, the tool
+    /// and the base (translation and quaternion `i, j, k, w`), the tool capsules and the speed
+    /// limits. (A URDF arm's record of its file is not kept: the copy is the same arm.)
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, RobotState)> {
         let r = &self.inner;
         let joints = serde_json::to_string(r.joints())
             .map_err(|e| PyValueError::new_err(format!("robot joints do not serialise: {e}")))?;
-        let t = r.tool();
-        let (v, q) = (t.translation.vector, t.rotation.coords);
-        let tool = [v.x, v.y, v.z, q.x, q.y, q.z, q.w];
+        let geometry = serde_json::to_string(&(r.tool_radius(), r.tool_capsules()))
+            .map_err(|e| PyValueError::new_err(format!("tool geometry does not serialise: {e}")))?;
         let rebuild = py.get_type::<PyRobot>().getattr("_from_state")?;
-        Ok((rebuild, (r.name().to_string(), joints, *r.link_radii(), *r.weights(), tool)))
+        let state = (
+            r.name().to_string(),
+            joints,
+            *r.link_radii(),
+            *r.weights(),
+            isometry_state(r.tool()),
+            isometry_state(r.base()),
+            geometry,
+            (r.max_velocity(), r.max_acceleration()),
+        );
+        Ok((rebuild, state))
     }
 
     fn __repr__(&self) -> String {
         format!("Robot(name={:?}, family={:?})", self.inner.name(), self.inner.family())
     }
+}
+
+/// What `Robot.__reduce__` pickles (see there).
+type RobotState = (String, String, [f64; 6], [f64; 6], [f64; 7], [f64; 7], String, ([f64; 6], [f64; 6]));
+
+/// A rigid transform as pickled: translation, then quaternion `i, j, k, w`.
+fn isometry_state(t: &rpp_core::nalgebra::Isometry3<f64>) -> [f64; 7] {
+    let (v, q) = (t.translation.vector, t.rotation.coords);
+    [v.x, v.y, v.z, q.x, q.y, q.z, q.w]
+}
+
+/// The inverse of [`isometry_state`].
+fn isometry_from_state(s: [f64; 7]) -> rpp_core::nalgebra::Isometry3<f64> {
+    let [x, y, z, qi, qj, qk, qw] = s;
+    let rot = rpp_core::nalgebra::UnitQuaternion::from_quaternion(rpp_core::nalgebra::Quaternion::new(qw, qi, qj, qk));
+    rpp_core::nalgebra::Isometry3::from_parts(rpp_core::nalgebra::Translation3::new(x, y, z), rot)
 }
 
 /// One DH row from a sequence of six numbers or a dict of the scene file's keys (parsed by the core's

@@ -4,9 +4,11 @@ pub mod batch;
 pub mod check;
 pub mod collide;
 pub mod fk;
+pub mod generate;
 pub mod ik;
 pub mod paper;
 pub mod plan;
+pub mod view;
 
 use rpp_core::plan::clean;
 use rpp_core::Robot;
