@@ -198,18 +198,27 @@ fn certificate_rejects_a_sweep_through_a_sphere_between_samples() {
     assert_eq!(joint_motion(&c, &params, &qa, &qb), Err(Rejection::Clearance));
 }
 
-#[test]
-fn certificate_accepts_a_motion_far_from_everything() {
-    // Every envelope: the paper's five blocks and a tool capsule leave unused capsule slots, which
-    // must not read as contact.
+/// A UR5 with one sphere at `center` under every envelope: full, the paper's five blocks, and with a
+/// tool capsule (the last two leave capsule slots unused, which must never read as contact).
+fn ur5_envelopes(center: Point3<f64>) -> Vec<CollisionChecker> {
     let tooled = Robot::preset("ur5").unwrap().with_tool_geometry(0.02, Vec::new()).unwrap();
-    for (robot, model) in [
+    [
         (Robot::preset("ur5").unwrap(), CollisionModel::Full),
         (Robot::preset("ur5").unwrap(), CollisionModel::Paper),
         (tooled, CollisionModel::Full),
-    ] {
-        let world = CollisionWorld::new(vec![Obstacle::sphere(Point3::new(3.0, 3.0, 3.0), 0.1)]).unwrap();
-        let c = CollisionChecker::new(robot, world, model, 1.0).unwrap();
+    ]
+    .into_iter()
+    .map(|(robot, model)| {
+        let world = CollisionWorld::new(vec![Obstacle::sphere(center, 0.1)]).unwrap();
+        CollisionChecker::new(robot, world, model, 1.0).unwrap()
+    })
+    .collect()
+}
+
+#[test]
+fn certificate_accepts_a_motion_far_from_everything() {
+    for c in ur5_envelopes(Point3::new(3.0, 3.0, 3.0)) {
+        let model = c.model();
         let qa = [-0.3, -1.2, 1.0, -1.0, 1.2, 0.0];
         let qb = [0.3, -1.0, 1.1, -1.2, 1.0, 0.5];
         let params = MotionParams::default();
@@ -222,14 +231,8 @@ fn halving_certifies_a_long_free_motion_with_every_envelope() {
     // One long interval (δ of several metres) near a sphere 2.6 m from the base, which no point of a
     // UR5 (reach under 1 m) comes near: not certified at once, so the halving decides, and the
     // midpoints' profiles must not read unused capsule slots as contact.
-    let tooled = Robot::preset("ur5").unwrap().with_tool_geometry(0.02, Vec::new()).unwrap();
-    for (robot, model) in [
-        (Robot::preset("ur5").unwrap(), CollisionModel::Full),
-        (Robot::preset("ur5").unwrap(), CollisionModel::Paper),
-        (tooled, CollisionModel::Full),
-    ] {
-        let world = CollisionWorld::new(vec![Obstacle::sphere(Point3::new(1.5, 1.5, 1.5), 0.1)]).unwrap();
-        let c = CollisionChecker::new(robot, world, model, 1.0).unwrap();
+    for c in ur5_envelopes(Point3::new(1.5, 1.5, 1.5)) {
+        let model = c.model();
         let qa = [-1.0, -1.2, 1.0, -1.0, 1.2, 0.0];
         let qb = [1.0, 0.3, -0.5, 0.0, 0.2, 1.0];
         let params = MotionParams { certify_depth: 12, ..MotionParams::default() };

@@ -3,6 +3,9 @@
 //! limit filtering, 2π equivalents and the Jacobian against finite differences.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+mod common;
+
+use common::limits_strategy;
 use proptest::prelude::*;
 use rpp_core::pose::wrap_angle;
 use rpp_core::robot::kinematics::ik::{detect_family, IkFamily};
@@ -52,19 +55,6 @@ const UR5E_STD: [(f64, f64, f64); 6] = [
     (0.0997, 0.0, -PI / 2.0),
     (0.0996, 0.0, 0.0),
 ];
-
-fn limits_strategy(r: &Robot) -> impl Strategy<Value = [f64; 6]> {
-    let j = *r.joints();
-    (
-        j[0].min..=j[0].max,
-        j[1].min..=j[1].max,
-        j[2].min..=j[2].max,
-        j[3].min..=j[3].max,
-        j[4].min..=j[4].max,
-        j[5].min..=j[5].max,
-    )
-        .prop_map(|(a, b, c, d, e, f)| [a, b, c, d, e, f])
-}
 
 /// The round-trip property: every raw solution reproduces the pose to 1e-9, the generating q is among
 /// them modulo 2π unless q is near-singular, and `ik` (limits applied, equivalents expanded) contains q

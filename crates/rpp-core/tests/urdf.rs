@@ -4,6 +4,9 @@
 //! round trips (property tests, 10,000 cases per robot), and every refusal with its message.
 
 use nalgebra::{Isometry3, Matrix3, Matrix4, Translation3, UnitQuaternion, Vector3};
+mod common;
+
+use common::limits_strategy;
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rpp_core::pose::wrap_angle;
@@ -353,19 +356,6 @@ fn round_trip(r: &Robot, q: &[f64; 6]) -> Result<(), TestCaseError> {
         }
     }
     Ok(())
-}
-
-fn limits_strategy(r: &Robot) -> impl Strategy<Value = [f64; 6]> {
-    let j = *r.joints();
-    (
-        j[0].min..=j[0].max,
-        j[1].min..=j[1].max,
-        j[2].min..=j[2].max,
-        j[3].min..=j[3].max,
-        j[4].min..=j[4].max,
-        j[5].min..=j[5].max,
-    )
-        .prop_map(|(a, b, c, d, e, f)| [a, b, c, d, e, f])
 }
 
 /// A TCP beyond the flange, so the tool path of the IK is exercised too.
