@@ -103,7 +103,8 @@ impl PyRobot {
                 return Err(PyValueError::new_err(format!("{what} must be a 4x4 matrix")));
             }
             let flat: Vec<f64> = m.into_iter().flatten().collect();
-            pose_from_rows(&flat).map_err(|why| PyValueError::new_err(format!("{what} is not a rigid transform: {why}")))
+            pose_from_rows(&flat)
+                .map_err(|why| PyValueError::new_err(format!("{what} is not a rigid transform: {why}")))
         };
         let (base, tool) = (frame(base, "base")?, frame(tool, "tool")?);
         let robot = guard(|| rpp_core::robot::urdf::robot_from_urdf_mounted(&path, base_link, tip_link, base, tool))?;
