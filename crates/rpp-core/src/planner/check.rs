@@ -66,7 +66,7 @@ pub fn check(problem: &Problem) -> SceneReport {
     let cx = Context::new(problem, None);
     let keep: Vec<usize> = [problem.start_state(), problem.target_state()].into_iter().flatten().collect();
     let grid = cx.orientation_grid();
-    let (blocked, by_obstacles, pruned) = blocked_mask(problem, &cx.validity, &grid, &keep);
+    let (blocked, by_obstacles, pruned) = blocked_mask(problem, &cx.validity, &grid, &keep, None);
     let lattice = problem.lattice();
     let anchor = |candidates: &[usize]| candidates.iter().find(|&&s| !blocked[s]).map(|&s| lattice.point(s));
     let (start, target) = end_points(&cx, &grid);

@@ -268,12 +268,21 @@ impl LadderGraph for PathGraph<'_, '_> {
         Some(eq11 + self.weight * m as f64)
     }
 
+    fn stop(&self) -> bool {
+        self.ctx.cancelled()
+    }
+
     fn check(&self, layer: usize, from: usize, to: usize) -> Result<MotionResult, EdgeReject> {
         let (a, b) = (&self.layers[layer - 1], &self.layers[layer]);
         let (ou, ov) = (a.orientation[from], b.orientation[to]);
         let (qu, qv) = (a.q[from], b.q[to]);
         let (su, sv) = (self.states[layer - 1], self.states[layer]);
         let ctx = self.ctx;
+        if ctx.cancelled() {
+            // A cancelled plan rejects every edge at once (not cached); `plan_with` discards the result.
+            return Err(EdgeReject::OtherBranch);
+        }
+        ctx.reporter.advance(super::Stage::Phase2, 1);
         match ctx.motion.interpolation {
             Interpolation::Cartesian => {
                 let r = self.motion((su, ou, bits(&qu), sv, ov, None), || {
@@ -307,7 +316,7 @@ impl LadderGraph for PathGraph<'_, '_> {
     }
 }
 
-impl Context<'_> {
+impl<'p> Context<'p> {
     /// The vertices of the node keyed `state` at `point` (layers ≥ 1), computed once per plan.
     fn node_layer(&self, state: usize, point: [f64; 3]) -> Arc<NodeLayer> {
         if let Some(l) = self.global.layers.lock().expect("layer cache").get(&state) {
@@ -354,11 +363,15 @@ impl Context<'_> {
         states: &'a [usize],
         positions: &'a [[f64; 3]],
         first_configs: &[[f64; 6]],
-    ) -> PathGraph<'a, 'a> {
+    ) -> PathGraph<'a, 'p> {
         let orientations = self.orientations.as_ref().expect("global Phase 2 has its orientations");
         let mut layers =
             vec![Arc::new(NodeLayer { orientation: vec![0; first_configs.len()], q: first_configs.to_vec() })];
-        layers.extend((1..states.len()).map(|k| self.node_layer(states[k], positions[k])));
+        layers.extend((1..states.len()).map(|k| {
+            let layer = self.node_layer(states[k], positions[k]);
+            self.reporter.advance(super::Stage::Phase2, 1);
+            layer
+        }));
         PathGraph {
             ctx: self,
             orientations,
