@@ -83,9 +83,9 @@ fn generated(seed: u64, coarse: bool) -> Scene {
 /// fewer edges whenever a path exists.
 #[test]
 fn lazy_search_equals_the_exhaustive_programme_on_generated_scenes() {
-    // The exhaustive programme checks every edge, so each scene costs seconds: CI compares 12
-    // scenes; `RPP_GLOBAL_EXACT_SCENES=50` runs the 50.
-    let wanted: usize = std::env::var("RPP_GLOBAL_EXACT_SCENES").ok().and_then(|v| v.parse().ok()).unwrap_or(12);
+    // The exhaustive programme checks every edge: the 50 scenes take about a minute on a
+    // loaded 2-core machine (`RPP_GLOBAL_EXACT_SCENES=N` for another count).
+    let wanted: usize = std::env::var("RPP_GLOBAL_EXACT_SCENES").ok().and_then(|v| v.parse().ok()).unwrap_or(50);
     let (mut compared, mut with_path) = (0, 0);
     let mut seed = 0;
     while compared < wanted {
