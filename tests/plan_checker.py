@@ -91,9 +91,14 @@ def rpy_matrix(rpy_deg) -> np.ndarray:
 
 
 def rotation_angle(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
-    """Angle (radians) of `r1^T r2`, from `|r1 - r2|_F = 2 sqrt(2) sin(θ/2)` (accurate near 0)."""
-    f = np.linalg.norm(np.asarray(r1) - np.asarray(r2), axis=(-2, -1))
-    return 2.0 * np.arcsin(np.clip(f / (2.0 * math.sqrt(2.0)), 0.0, 1.0))
+    """Angle (radians) of `m = r1^T r2`, as `atan2(sin θ, cos θ)` with `sin θ = |vee(m - m^T)| / 2`
+    and `cos θ = (tr m - 1) / 2`: accurate near 0 and near 180° alike (an arcsin of the chordal
+    distance loses half its digits at 180°, where posture increments of 4 x 45° land)."""
+    m = np.swapaxes(np.asarray(r1), -1, -2) @ np.asarray(r2)
+    v = np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]], axis=-1)
+    s = 0.5 * np.linalg.norm(v, axis=-1)
+    c = 0.5 * (np.trace(m, axis1=-2, axis2=-1) - 1.0)
+    return np.arctan2(s, c)
 
 
 def dh_table(robot: dict) -> np.ndarray:
