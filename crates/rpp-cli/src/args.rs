@@ -49,19 +49,8 @@ pub enum Command {
 /// `rpp fk`.
 #[derive(Debug, Args)]
 pub struct FkArgs {
-    /// Built-in robot (paper-6dof, ...).
-    #[arg(long, value_name = "PRESET", default_value = "paper-6dof")]
-    pub robot: String,
-    /// URDF file: use the chain from --base-link to --tip-link instead of --robot (SPEC §8.4); the
-    /// pose is `tip_link`'s in `base_link`.
-    #[arg(long, value_name = "FILE", requires_all = ["base_link", "tip_link"])]
-    pub urdf: Option<std::path::PathBuf>,
-    /// First link of the URDF chain (with --urdf).
-    #[arg(long, value_name = "LINK", requires = "urdf")]
-    pub base_link: Option<String>,
-    /// Last link of the URDF chain (with --urdf).
-    #[arg(long, value_name = "LINK", requires = "urdf")]
-    pub tip_link: Option<String>,
+    #[command(flatten)]
+    pub arm: ArmArgs,
     /// Six joint angles in degrees, comma-separated (e.g. 0,-90,45,0,30,0).
     #[arg(long, value_name = "A,B,C,D,E,F", allow_hyphen_values = true, value_parser = parse_joints)]
     pub joints_deg: [f64; 6],
@@ -70,9 +59,9 @@ pub struct FkArgs {
     pub json: bool,
 }
 
-/// `rpp ik`.
+/// The arm of `rpp fk` / `rpp ik`: a preset, or a URDF chain.
 #[derive(Debug, Args)]
-pub struct IkArgs {
+pub struct ArmArgs {
     /// Built-in robot (paper-6dof, ...).
     #[arg(long, value_name = "PRESET", default_value = "paper-6dof")]
     pub robot: String,
@@ -86,6 +75,13 @@ pub struct IkArgs {
     /// Last link of the URDF chain (with --urdf).
     #[arg(long, value_name = "LINK", requires = "urdf")]
     pub tip_link: Option<String>,
+}
+
+/// `rpp ik`.
+#[derive(Debug, Args)]
+pub struct IkArgs {
+    #[command(flatten)]
+    pub arm: ArmArgs,
     /// End-effector pose x,y,z,rx,ry,rz: position in metres, roll/pitch/yaw in degrees about the
     /// world X, Y, Z axes (R = Rz·Ry·Rx).
     #[arg(long, value_name = "X,Y,Z,RX,RY,RZ", allow_hyphen_values = true, value_parser = parse_pose)]

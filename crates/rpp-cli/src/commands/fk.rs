@@ -1,11 +1,10 @@
 //! `rpp fk`: the end-effector pose of a configuration.
 
-use super::{num, nums, q_rad, warn_limits};
+use super::{arm_robot, num, nums, q_rad, warn_limits};
 use crate::args::FkArgs;
 use crate::{out, CliResult};
 use rpp_core::plan::clean;
 use rpp_core::pose::pose_to_array_deg;
-use rpp_core::Robot;
 use serde::Serialize;
 use std::process::ExitCode;
 
@@ -18,10 +17,7 @@ struct PoseDoc {
 
 /// Runs `rpp fk`.
 pub fn run(a: FkArgs) -> CliResult<ExitCode> {
-    let robot = match (&a.urdf, &a.base_link, &a.tip_link) {
-        (Some(file), Some(b), Some(t)) => rpp_core::robot::urdf::robot_from_urdf_tip(file, b, t)?,
-        _ => Robot::preset(&a.robot)?,
-    };
+    let robot = arm_robot(&a.arm)?;
     let q = q_rad(&a.joints_deg);
     warn_limits(&robot, &q);
     let p = pose_to_array_deg(&robot.fk(&q)).map(clean);

@@ -1,18 +1,14 @@
 //! `rpp ik`: every configuration within the limits that reaches a pose.
 
-use super::{nums, q_deg};
+use super::{arm_robot, nums, q_deg};
 use crate::args::IkArgs;
 use crate::{err_out, out, CliResult, EXIT_NO_RESULT};
 use rpp_core::pose::pose_from_array_deg;
-use rpp_core::Robot;
 use std::process::ExitCode;
 
 /// Runs `rpp ik`. No solution is "no result" (exit 1), the empty list still printed.
 pub fn run(a: IkArgs) -> CliResult<ExitCode> {
-    let robot = match (&a.urdf, &a.base_link, &a.tip_link) {
-        (Some(file), Some(b), Some(t)) => rpp_core::robot::urdf::robot_from_urdf_tip(file, b, t)?,
-        _ => Robot::preset(&a.robot)?,
-    };
+    let robot = arm_robot(&a.arm)?;
     let sols = robot.ik(&pose_from_array_deg(a.pose));
     let degs: Vec<[f64; 6]> = sols.iter().map(|s| q_deg(&s.q)).collect();
     if a.json {

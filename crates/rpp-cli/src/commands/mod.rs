@@ -38,6 +38,14 @@ pub fn q_rad(q: &[f64; 6]) -> [f64; 6] {
     q.map(f64::to_radians)
 }
 
+/// The arm `--robot` names, or the URDF chain of `--urdf` (the core loads it, SPEC §8.4).
+pub fn arm_robot(a: &crate::args::ArmArgs) -> crate::CliResult<Robot> {
+    Ok(match (&a.urdf, &a.base_link, &a.tip_link) {
+        (Some(file), Some(b), Some(t)) => rpp_core::robot::urdf::robot_from_urdf_tip(file, b, t)?,
+        _ => Robot::preset(&a.robot)?,
+    })
+}
+
 /// A stderr note when `q` (radians) lies outside the robot's joint limits; the computation goes on.
 pub fn warn_limits(robot: &Robot, q: &[f64; 6]) {
     if let Some(j) = robot.first_limit_violation(q) {

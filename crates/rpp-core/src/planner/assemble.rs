@@ -92,6 +92,23 @@ pub(crate) fn empty_metrics(search: SearchKind) -> Metrics {
     }
 }
 
+/// Phase 2's result along `positions` (planning order) in execution order: positions, placed
+/// nodes, and the segments reversed in order and in their samples when planning ran backwards.
+pub(crate) fn execution_order(
+    direction: &Direction,
+    positions: &[[f64; 3]],
+    ok: Phase2Ok,
+) -> (Vec<[f64; 3]>, Vec<Placed>, Vec<Vec<[f64; 6]>>) {
+    let pos = direction.execution_order(positions);
+    let placed: Vec<Placed> = direction.execution_order(&ok.nodes);
+    let segments: Vec<Vec<[f64; 6]>> = if direction.reversed {
+        ok.segments.iter().rev().map(|s| s.iter().rev().cloned().collect()).collect()
+    } else {
+        ok.segments
+    };
+    (pos, placed, segments)
+}
+
 /// The plan from Phase 2's result along `positions` (planning order). Timings are the caller's.
 pub(crate) fn build_plan(
     problem: &Problem,
@@ -102,13 +119,7 @@ pub(crate) fn build_plan(
     mut metrics: Metrics,
     learning_curve: Vec<EpisodeStats>,
 ) -> Plan {
-    let pos = direction.execution_order(positions);
-    let placed: Vec<Placed> = direction.execution_order(&ok.nodes);
-    let segments: Vec<Vec<[f64; 6]>> = if direction.reversed {
-        ok.segments.iter().rev().map(|s| s.iter().rev().cloned().collect()).collect()
-    } else {
-        ok.segments
-    };
+    let (pos, placed, segments) = execution_order(direction, positions, ok);
     let nodes: Vec<Node> = pos
         .iter()
         .zip(&placed)

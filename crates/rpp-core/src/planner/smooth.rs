@@ -41,14 +41,7 @@ pub(crate) fn shortcut(
             ok.nodes.windows(2).map(|w| robot.weighted_distance(&w[1].q, &w[0].q)).sum::<f64>().to_degrees(),
         ),
     };
-    // Execution order: the segments reversed in order and in their samples when planning ran backwards.
-    let pos = direction.execution_order(positions);
-    let nodes: Vec<Placed> = direction.execution_order(&ok.nodes);
-    let segments: Vec<Vec<[f64; 6]>> = if direction.reversed {
-        ok.segments.iter().rev().map(|s| s.iter().rev().cloned().collect()).collect()
-    } else {
-        ok.segments
-    };
+    let (pos, nodes, segments) = super::assemble::execution_order(direction, positions, ok);
 
     let n = nodes.len();
     let mut kept_pos = vec![pos[0]];
