@@ -26,12 +26,11 @@
 //!
 //! # Cost of the lazy search
 //!
-//! One pass over the edges' *costs* (at most `Σ n_{k-1}·n_k` calls, parallel over the vertices of a
-//! layer; predecessors are scanned by ascending label and the scan stops once no predecessor can
-//! improve, which costs `>= 0` allow), then rounds: take the current least-cost path of the
-//! optimistic graph (unchecked edges assumed valid), check its first [`LazyOptions::batch`]
-//! unchecked edges (in parallel), drop the invalid ones and repair only the labels that depended on
-//! them. Successors are never
+//! One pass over the edges' *costs* (`Σ n_{k-1}·n_k`, a row of [`LadderGraph::costs_into`] per
+//! vertex, parallel over the vertices of a layer), then rounds: take the current least-cost path of
+//! the optimistic graph (unchecked edges assumed valid), check its first [`LazyOptions::batch`]
+//! unchecked edges (in parallel) and then their [`LadderGraph::siblings`], drop the invalid ones
+//! and repair only the labels that depended on them (once per round). Successors are never
 //! materialised: memory is `O(Σ n_k)` plus one entry per checked edge.
 //!
 //! # Notes for the integrator
@@ -77,6 +76,25 @@ pub trait LadderGraph: Sync {
     /// searches panic otherwise): the lazy search stops scanning predecessors whose label already
     /// exceeds the best sum. Called up to `Σ n_{k-1}·n_k` times and again on repairs: keep it cheap.
     fn cost(&self, layer: usize, from: usize, to: usize) -> Option<f64>;
+    /// The costs of every edge into `(layer, to)` at once: `out[from]` = [`LadderGraph::cost`]`(layer,
+    /// from, to)`, or `f64::INFINITY` where that is `None`; `out.len() == vertices(layer - 1)`. The lazy
+    /// search asks whole rows (the exhaustive reference asks `cost` edge by edge, so the tests that
+    /// compare the two also compare this with `cost`): override it with a loop the compiler can
+    /// vectorise, giving the same values bit for bit. Default: `cost` for each `from`.
+    fn costs_into(&self, layer: usize, to: usize, out: &mut [f64]) {
+        for (from, o) in out.iter_mut().enumerate() {
+            *o = self.cost(layer, from, to).unwrap_or(f64::INFINITY);
+        }
+    }
+    /// The vertices of `layer` whose edges from any one vertex are decided by the same check as the edge
+    /// into `to` (`to` included): e.g. the IK solutions of one orientation, of which a tracked motion
+    /// reaches at most one. After checking `from -> to` the lazy search also checks `from -> s` for
+    /// every such `s`, and repairs its labels once for all of them. Only worth it when those checks are
+    /// cheap after the first (cached). Default: `to..to + 1`.
+    fn siblings(&self, layer: usize, to: usize) -> std::ops::Range<usize> {
+        let _ = layer;
+        to..to + 1
+    }
     /// The expensive validity check of that edge (the motion check of §5.4). Called at most once per
     /// edge by either search, possibly from several threads at once.
     fn check(&self, layer: usize, from: usize, to: usize) -> Result<Self::Edge, Self::Reject>;
@@ -102,14 +120,20 @@ pub struct LazyOptions {
     pub upper_bound: Option<f64>,
     /// When set, the search stops before a round once it has made this many checks and returns
     /// [`LadderFailure::CheckBudget`] (a cap on the cost of proving that no path exists, which needs
-    /// every edge out of every reachable vertex of the deepest layer). Counted in checks, not time,
-    /// so where it stops depends on `batch` but never on the thread count. Default `None`.
+    /// every edge out of every reachable vertex of the deepest layer). Counted in checks of candidate
+    /// paths' edges (the [`LadderGraph::siblings`] checked with them are not counted), not time, so
+    /// where it stops depends on `batch` but never on the thread count. Default `None`.
     pub max_checks: Option<usize>,
+    /// When set, the search stops before a round once it has evaluated more than this many edge costs
+    /// ([`LadderStats::costs`]) and returns [`LadderFailure::CheckBudget`]: a cap on the search's own
+    /// work (label repairs after failed checks), where `max_checks` caps the checks'. Deterministic
+    /// like `max_checks`. Default `None`.
+    pub max_costs: Option<u64>,
 }
 
 impl Default for LazyOptions {
     fn default() -> Self {
-        LazyOptions { batch: 4, upper_bound: None, max_checks: None }
+        LazyOptions { batch: 4, upper_bound: None, max_checks: None, max_costs: None }
     }
 }
 
@@ -124,6 +148,9 @@ pub struct LadderStats {
     pub edges_valid: usize,
     /// Rounds of checks (lazy search; the exhaustive one reports one round per layer it checks).
     pub rounds: usize,
+    /// Edge costs evaluated ([`LadderGraph::cost`] / [`LadderGraph::costs_into`] entries): the
+    /// search's own work, which label repairs dominate when many candidate paths fail.
+    pub costs: u64,
 }
 
 /// The least-cost valid path (the canonical one of the module doc).
@@ -166,7 +193,7 @@ pub enum LadderFailure<R> {
         /// A proven lower bound on the cost of any valid path, greater than the upper bound.
         lower_bound: f64,
     },
-    /// Only with [`LazyOptions::max_checks`]: the budget ran out before a valid path reached the last
+    /// Only with [`LazyOptions::max_checks`] or [`LazyOptions::max_costs`]: the budget ran out before a valid path reached the last
     /// layer or none was proven to exist. `deepest` is the deepest layer reached by a path of edges
     /// checked valid so far (a lower bound on [`LadderFailure::Stuck`]'s); `rejections` counts the
     /// failed checks into layer `deepest + 1`, by reason.
@@ -231,40 +258,101 @@ fn edge_cost<G: LadderGraph + ?Sized>(g: &G, layer: usize, from: usize, to: usiz
 
 /// The canonical label of `(layer, to)`: the least `(prev[from] + cost, from)`, lexicographically,
 /// over the reachable `from` of layer `layer - 1`, ignoring edges for which `excluded(from)` holds
-/// (asked only of edges that would improve the label). `order` lists the finite labels of `prev`
-/// by `(label, index)`: since costs are `>= 0`, no `from` whose label exceeds the best sum so far
-/// can improve it, so the scan stops there.
+/// (asked only of edges that would improve the label). One row of costs ([`LadderGraph::costs_into`],
+/// into `row`), then one scan by ascending `from`: a strict `<` keeps the lowest `from` of a tie.
+/// Unreachable `from` (`+∞`) and missing edges (`+∞`) never improve a label.
 #[inline]
 fn relax<G: LadderGraph + ?Sized>(
     g: &G,
     layer: usize,
     to: usize,
     prev: &[f64],
-    order: &[u32],
+    row: &mut Vec<f64>,
     excluded: impl Fn(usize) -> bool,
 ) -> (f64, u32) {
+    row.clear();
+    row.resize(prev.len(), f64::INFINITY);
+    g.costs_into(layer, to, row);
+    // The least sum and its lowest index first, in lanes the compiler can vectorise: the answer unless
+    // that edge is excluded (rare: only checked-invalid edges are).
+    let (least, first, bad) = least_sum(prev, row);
+    if bad {
+        let (from, c) = row.iter().enumerate().find(|(_, c)| !(**c >= 0.0)).expect("a bad cost");
+        panic!("ladder: cost {c} of edge {layer}:{from}->{to} is not finite and >= 0");
+    }
+    if least == f64::INFINITY {
+        return (f64::INFINITY, NONE);
+    }
+    if !excluded(first) {
+        return (least, first as u32);
+    }
     let mut best = f64::INFINITY;
     let mut pred = NONE;
-    for &from in order {
-        let du = prev[from as usize];
-        if du > best {
-            break;
-        }
-        let Some(c) = edge_cost(g, layer, from as usize, to) else { continue };
+    for (from, (&du, &c)) in prev.iter().zip(row.iter()).enumerate() {
         let cand = du + c;
-        if (cand < best || (cand == best && from < pred)) && !excluded(from as usize) {
+        if cand < best && !excluded(from) {
             best = cand;
-            pred = from;
+            pred = from as u32;
         }
     }
     (best, pred)
 }
 
-/// The reachable vertices of a layer by `(label, index)`, for [`relax`].
-fn by_label(d: &[f64]) -> Vec<u32> {
-    let mut order: Vec<u32> = (0..d.len() as u32).filter(|&v| d[v as usize].is_finite()).collect();
-    order.sort_unstable_by(|&a, &b| d[a as usize].total_cmp(&d[b as usize]).then(a.cmp(&b)));
-    order
+/// The least `prev[u] + row[u]`, the lowest `u` attaining it, and whether some `row[u]` is negative
+/// or NaN. With AVX2 when the CPU has it (the same bits: only additions and comparisons).
+fn least_sum(prev: &[f64], row: &[f64]) -> (f64, usize, bool) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { least_sum_avx2(prev, row) };
+    }
+    least_sum_portable(prev, row)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn least_sum_avx2(prev: &[f64], row: &[f64]) -> (f64, usize, bool) {
+    least_sum_portable(prev, row)
+}
+
+#[inline(always)]
+fn least_sum_portable(prev: &[f64], row: &[f64]) -> (f64, usize, bool) {
+    const LANES: usize = 4;
+    let n = prev.len().min(row.len());
+    let (prev, row) = (&prev[..n], &row[..n]);
+    let mut least = [f64::INFINITY; LANES];
+    let mut at = [usize::MAX; LANES];
+    let mut bad = [false; LANES];
+    let full = n - n % LANES;
+    for base in (0..full).step_by(LANES) {
+        for i in 0..LANES {
+            let (p, r) = (prev[base + i], row[base + i]);
+            bad[i] |= !(r >= 0.0);
+            let cand = p + r;
+            // Strict `<`: a lane keeps its first (lowest) index of a tie.
+            if cand < least[i] {
+                least[i] = cand;
+                at[i] = base + i;
+            }
+        }
+    }
+    for u in full..n {
+        let i = u - full;
+        bad[i] |= !(row[u] >= 0.0);
+        let cand = prev[u] + row[u];
+        if cand < least[i] {
+            least[i] = cand;
+            at[i] = u;
+        }
+    }
+    let (mut best, mut first) = (f64::INFINITY, usize::MAX);
+    for i in 0..LANES {
+        if least[i] < best || (least[i] == best && at[i] < first) {
+            best = least[i];
+            first = at[i];
+        }
+    }
+    (best, first, bad.iter().any(|&b| b))
 }
 
 /// The lowest-index vertex with the least finite label.
@@ -282,8 +370,6 @@ fn best_vertex(d: &[f64]) -> Option<usize> {
 struct Labels {
     d: Vec<Vec<f64>>,
     pred: Vec<Vec<u32>>,
-    /// `by_label(&d[k])`, kept current.
-    order: Vec<Vec<u32>>,
 }
 
 impl Labels {
@@ -291,27 +377,27 @@ impl Labels {
     fn compute<G: LadderGraph + ?Sized>(g: &G, sizes: &[usize], invalid: &HashSet<Key>) -> Labels {
         let mut d = vec![start_labels(g, sizes[0])];
         let mut pred = vec![vec![NONE; sizes[0]]];
-        let mut order = vec![by_label(&d[0])];
         for k in 1..sizes.len() {
-            let (prev, before) = (&d[k - 1], &order[k - 1]);
+            let prev = &d[k - 1];
             let (dk, pk): (Vec<f64>, Vec<u32>) = (0..sizes[k])
                 .into_par_iter()
                 .with_min_len(8)
-                .map(|v| relax(g, k, v, prev, before, |u| invalid.contains(&key(k, u, v))))
+                .map_init(Vec::new, |row, v| relax(g, k, v, prev, row, |u| invalid.contains(&key(k, u, v))))
                 .unzip();
-            order.push(by_label(&dk));
             d.push(dk);
             pred.push(pk);
         }
-        Labels { d, pred, order }
+        Labels { d, pred }
     }
 
     /// Restores the labels after the edges `removed` joined `invalid`: recomputes the vertices whose
     /// `pred` edge was removed, then, layer by layer, the children (by `pred`) of every vertex whose
     /// `d` changed. Other labels cannot change: removing edges only raises labels, and a vertex whose
     /// `pred` keeps its label keeps its minimum and its lowest attaining index.
-    fn repair<G: LadderGraph + ?Sized>(&mut self, g: &G, invalid: &HashSet<Key>, removed: &[Key]) {
+    /// Returns the edge costs it evaluated (rows × their length).
+    fn repair<G: LadderGraph + ?Sized>(&mut self, g: &G, invalid: &HashSet<Key>, removed: &[Key]) -> u64 {
         let layers = self.d.len();
+        let mut work = 0u64;
         let mut dirty: Vec<Vec<usize>> = vec![Vec::new(); layers];
         for &(k, u, v) in removed {
             let (k, v) = (k as usize, v as usize);
@@ -322,7 +408,7 @@ impl Labels {
         let mut changed_prev: Option<Vec<bool>> = None;
         for (k, mut list) in dirty.into_iter().enumerate().skip(1) {
             if g.stop() {
-                return;
+                return work;
             }
             if let Some(changed) = changed_prev.take() {
                 let pk = &self.pred[k];
@@ -334,11 +420,11 @@ impl Labels {
             list.sort_unstable();
             list.dedup();
             let prev = &self.d[k - 1];
-            let order = &self.order[k - 1];
+            work += (list.len() * prev.len()) as u64;
             let new: Vec<(f64, u32)> = list
                 .par_iter()
                 .with_min_len(8)
-                .map(|&v| relax(g, k, v, prev, order, |u| invalid.contains(&key(k, u, v))))
+                .map_init(Vec::new, |row, &v| relax(g, k, v, prev, row, |u| invalid.contains(&key(k, u, v))))
                 .collect();
             let mut changed = vec![false; self.d[k].len()];
             let mut any = false;
@@ -351,10 +437,10 @@ impl Labels {
                 self.pred[k][v] = p;
             }
             if any {
-                self.order[k] = by_label(&self.d[k]);
                 changed_prev = Some(changed);
             }
         }
+        work
     }
 
     /// The canonical path from layer 0 to `end` of layer `layer`.
@@ -392,7 +478,10 @@ pub fn lazy_shortest_path<G: LadderGraph + ?Sized>(g: &G, options: &LazyOptions)
     let mut valid: HashMap<Key, G::Edge> = HashMap::new();
     let mut failures: Vec<(usize, G::Reject)> = Vec::new();
     let mut labels = Labels::compute(g, &sizes, &invalid);
+    stats.costs = all_pairs(&sizes);
     let mut target = last;
+    // Checks of candidate paths' own edges (siblings not counted), for `max_checks`.
+    let mut path_checks = 0;
     loop {
         // A stopped search ends here, before its labels are read (a repair it cut short left them stale).
         if g.stop() {
@@ -431,15 +520,32 @@ pub fn lazy_shortest_path<G: LadderGraph + ?Sized>(g: &G, options: &LazyOptions)
             };
             return LadderOutcome { result, stats };
         }
-        if options.max_checks.is_some_and(|max| stats.edges_checked >= max) {
+        if options.max_checks.is_some_and(|max| path_checks >= max)
+            || options.max_costs.is_some_and(|max| stats.costs > max)
+        {
             let deepest = deepest_valid(g, &sizes, &valid);
             let rejections = count_rejections(&failures, deepest + 1);
             return LadderOutcome { result: Err(LadderFailure::CheckBudget { deepest, rejections }), stats };
         }
         stats.rounds += 1;
+        path_checks += batch.len();
         let checked: Vec<_> = batch.par_iter().map(|&(k, u, v)| g.check(k as usize, u as usize, v as usize)).collect();
+        // The siblings after the batch, so that they find the batch's checks done (cached).
+        let mut siblings: Vec<Key> = Vec::new();
+        for &(k, u, v) in &batch {
+            for s in g.siblings(k as usize, v as usize) {
+                let e = key(k as usize, u as usize, s);
+                if s != v as usize
+                    && g.cost(k as usize, u as usize, s).is_some()
+                    && !valid.contains_key(&e) && !invalid.contains(&e) && !batch.contains(&e) && !siblings.contains(&e) {
+                    siblings.push(e);
+                }
+            }
+        }
+        let sibling_checks: Vec<_> =
+            siblings.par_iter().map(|&(k, u, v)| g.check(k as usize, u as usize, v as usize)).collect();
         let mut removed = Vec::new();
-        for (e, r) in batch.into_iter().zip(checked) {
+        for (e, r) in batch.into_iter().zip(checked).chain(siblings.into_iter().zip(sibling_checks)) {
             stats.edges_checked += 1;
             match r {
                 Ok(edge) => {
@@ -454,9 +560,14 @@ pub fn lazy_shortest_path<G: LadderGraph + ?Sized>(g: &G, options: &LazyOptions)
             }
         }
         if !removed.is_empty() {
-            labels.repair(g, &invalid, &removed);
+            stats.costs += labels.repair(g, &invalid, &removed);
         }
     }
+}
+
+/// `Σ n_{k-1}·n_k`: the edge costs of one full labelling.
+fn all_pairs(sizes: &[usize]) -> u64 {
+    sizes.windows(2).map(|w| (w[0] * w[1]) as u64).sum()
 }
 
 /// The deepest layer a path of checked-valid edges reaches from a layer-0 vertex with a start cost.
@@ -509,6 +620,7 @@ pub fn exhaustive_shortest_path<G: LadderGraph + ?Sized>(g: &G) -> LadderOutcome
     if let Some(layer) = empty {
         return LadderOutcome { result: Err(LadderFailure::EmptyLayer { layer }), stats };
     }
+    stats.costs = all_pairs(&sizes);
     let mut d = vec![start_labels(g, sizes[0])];
     let mut pred = vec![vec![NONE; sizes[0]]];
     let mut edges: Vec<Vec<Option<G::Edge>>> = vec![Vec::new()];
@@ -699,7 +811,6 @@ mod tests {
                 let bits = |d: &[f64]| d.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&labels.d[k]), bits(&full.d[k]), "step {step} layer {k}");
                 assert_eq!(labels.pred[k], full.pred[k], "step {step} layer {k}");
-                assert_eq!(labels.order[k], full.order[k], "step {step} layer {k}");
             }
         }
     }
@@ -715,7 +826,7 @@ mod tests {
             };
             (Some(1.0), ok)
         });
-        let lazy = lazy_shortest_path(&g, &LazyOptions { batch: 1, upper_bound: None, max_checks: None });
+        let lazy = lazy_shortest_path(&g, &LazyOptions { batch: 1, upper_bound: None, max_checks: None, max_costs: None });
         let full = exhaustive_shortest_path(&g);
         let Err(LadderFailure::Stuck { deepest, rejections }) = lazy.result else { panic!() };
         assert_eq!(deepest, 2);
@@ -728,10 +839,10 @@ mod tests {
     fn bound_stops_before_checking_dearer_paths() {
         let g = table(&[1, 2, 1], |k, u, v| (Some(if k == 1 { 1.0 + v as f64 } else { 1.0 + u as f64 }), k == 1));
         // Cheapest path 0-0-0 costs 2 but its second edge is invalid; the next costs 4 and fails likewise.
-        let out = lazy_shortest_path(&g, &LazyOptions { batch: 1, upper_bound: Some(3.0), max_checks: None });
+        let out = lazy_shortest_path(&g, &LazyOptions { batch: 1, upper_bound: Some(3.0), max_checks: None, max_costs: None });
         assert_eq!(out.result, Err(LadderFailure::OverBound { lower_bound: 4.0 }));
         assert_eq!(out.stats.edges_checked, 2);
-        let at = lazy_shortest_path(&g, &LazyOptions { batch: 1, upper_bound: Some(4.0), max_checks: None });
+        let at = lazy_shortest_path(&g, &LazyOptions { batch: 1, upper_bound: Some(4.0), max_checks: None, max_costs: None });
         assert!(matches!(at.result, Err(LadderFailure::Stuck { deepest: 1, .. })));
     }
 }

@@ -195,7 +195,7 @@ fn lazy_equals_exhaustive_and_brute_force_on_600_random_graphs() {
         let mut lazy_rejections = Vec::new();
         for batch in [1, 4, 64] {
             g.reset();
-            let lazy = lazy_shortest_path(&g, &LazyOptions { batch, upper_bound: None, max_checks: None });
+            let lazy = lazy_shortest_path(&g, &LazyOptions { batch, upper_bound: None, max_checks: None, max_costs: None });
             assert_same(seed, &lazy, &full);
             if let Err(LadderFailure::Stuck { rejections, .. }) = lazy.result {
                 lazy_rejections.push(rejections.values().sum::<usize>());
@@ -241,7 +241,7 @@ fn all_valid_graphs_check_one_edge_per_layer() {
         let full = exhaustive_shortest_path(&g);
         for batch in [1, 3, 100] {
             g.reset();
-            let lazy = lazy_shortest_path(&g, &LazyOptions { batch, upper_bound: None, max_checks: None });
+            let lazy = lazy_shortest_path(&g, &LazyOptions { batch, upper_bound: None, max_checks: None, max_costs: None });
             assert_same(seed, &lazy, &full);
             if lazy.result.is_ok() {
                 assert_eq!(lazy.stats.edges_checked, g.sizes.len() - 1, "seed {seed}");
@@ -267,7 +267,7 @@ fn never_checks_an_edge_the_result_does_not_need() {
             g.reset();
             assert_same(
                 seed,
-                &lazy_shortest_path(&g, &LazyOptions { batch, upper_bound: None, max_checks: None }),
+                &lazy_shortest_path(&g, &LazyOptions { batch, upper_bound: None, max_checks: None, max_costs: None }),
                 &full,
             );
         }
@@ -275,7 +275,7 @@ fn never_checks_an_edge_the_result_does_not_need() {
         let bound = best.cost - 1.0;
         g.limit.as_mut().unwrap().0 = bound;
         g.reset();
-        let out = lazy_shortest_path(&g, &LazyOptions { batch: 1, upper_bound: Some(bound), max_checks: None });
+        let out = lazy_shortest_path(&g, &LazyOptions { batch: 1, upper_bound: Some(bound), max_checks: None, max_costs: None });
         match out.result {
             Err(LadderFailure::OverBound { lower_bound }) => {
                 assert!(lower_bound > bound && lower_bound <= best.cost, "seed {seed}")
@@ -296,7 +296,7 @@ fn bound_at_the_optimum_still_finds_it() {
             Ok(p) => p.cost,
             _ => 1.0,
         };
-        let out = lazy_shortest_path(&g, &LazyOptions { batch: 2, upper_bound: Some(bound), max_checks: None });
+        let out = lazy_shortest_path(&g, &LazyOptions { batch: 2, upper_bound: Some(bound), max_checks: None, max_costs: None });
         match (&out.result, &full.result) {
             (Ok(_), Ok(_)) => assert_same(seed, &out, &full),
             // No valid path: either proven (same deepest layer) or cut short by the bound.
@@ -362,7 +362,84 @@ proptest! {
         let g = small_graph(sizes, edges);
         let full = exhaustive_shortest_path(&g);
         g.reset();
-        let lazy = lazy_shortest_path(&g, &LazyOptions { batch, upper_bound: None, max_checks: None });
+        let lazy = lazy_shortest_path(&g, &LazyOptions { batch, upper_bound: None, max_checks: None, max_costs: None });
         assert_same(0, &lazy, &full);
     }
+}
+
+/// [`Random`] whose vertices come in runs of `run` siblings ([`LadderGraph::siblings`]).
+struct Grouped<'a> {
+    g: &'a Random,
+    run: usize,
+}
+
+impl LadderGraph for Grouped<'_> {
+    type Edge = (usize, usize, usize);
+    type Reject = u8;
+    fn layers(&self) -> usize {
+        self.g.layers()
+    }
+    fn vertices(&self, layer: usize) -> usize {
+        self.g.vertices(layer)
+    }
+    fn start_cost(&self, vertex: usize) -> Option<f64> {
+        self.g.start_cost(vertex)
+    }
+    fn cost(&self, layer: usize, from: usize, to: usize) -> Option<f64> {
+        self.g.cost(layer, from, to)
+    }
+    fn siblings(&self, layer: usize, to: usize) -> std::ops::Range<usize> {
+        let start = to - to % self.run;
+        start..(start + self.run).min(self.g.sizes[layer])
+    }
+    fn check(&self, layer: usize, from: usize, to: usize) -> Result<Self::Edge, u8> {
+        self.g.check(layer, from, to)
+    }
+}
+
+#[test]
+fn siblings_checked_together_change_nothing_but_the_statistics() {
+    let mut with_siblings = 0;
+    for seed in 0..400 {
+        let g = random_graph(seed, seed % 2 == 0);
+        let full = exhaustive_shortest_path(&g);
+        for (run, batch) in [(2, 1), (3, 4), (7, 2)] {
+            g.reset();
+            let grouped = Grouped { g: &g, run };
+            // Each edge is still checked at most once (`Random::check` asserts it) and only if it exists.
+            let lazy = lazy_shortest_path(&grouped, &LazyOptions { batch, ..LazyOptions::default() });
+            assert_same(seed, &lazy, &full);
+            g.reset();
+            let single = lazy_shortest_path(&g, &LazyOptions { batch, ..LazyOptions::default() });
+            if lazy.stats.edges_checked > single.stats.edges_checked {
+                with_siblings += 1;
+            }
+        }
+    }
+    // The siblings were really checked (more checks than without) on many graphs.
+    assert!(with_siblings > 100, "{with_siblings}");
+}
+
+#[test]
+fn the_cost_budget_stops_a_search_that_repairs_too_much_and_only_that() {
+    let mut stopped = 0;
+    for seed in 0..300 {
+        let g = random_graph(seed, false);
+        let free = lazy_shortest_path(&g, &LazyOptions::default());
+        let initial: u64 = g.sizes.windows(2).map(|w| (w[0] * w[1]) as u64).sum();
+        if matches!(free.result, Err(LadderFailure::EmptyLayer { .. })) || free.stats.costs <= initial {
+            continue;
+        }
+        // Budget = what the search needed: the same outcome and work.
+        g.reset();
+        let enough = lazy_shortest_path(&g, &LazyOptions { max_costs: Some(free.stats.costs), ..LazyOptions::default() });
+        assert_eq!(enough, free, "seed {seed}");
+        // Budget = the first labelling only: it stops at the first round after a repair.
+        g.reset();
+        let tight = lazy_shortest_path(&g, &LazyOptions { max_costs: Some(initial), ..LazyOptions::default() });
+        assert!(matches!(tight.result, Err(LadderFailure::CheckBudget { .. })), "seed {seed}: {:?}", tight.result);
+        assert!(tight.stats.costs <= free.stats.costs && tight.stats.edges_checked <= free.stats.edges_checked);
+        stopped += 1;
+    }
+    assert!(stopped > 20, "{stopped}");
 }

@@ -27,7 +27,8 @@
 //!   when no valid path reaches the last layer, the node after the deepest layer reached fails, with
 //!   the motion rejections into it as reasons. The caller blocks it by the §5.3 rules and reruns
 //!   Phase 1; the caches above survive.
-//! - **Budget**: a search that has made [`MAX_CHECKS`] checks without an answer stops; that Phase-1
+//! - **Budget**: a search that has made [`MAX_CHECKS`] checks or [`MAX_LABELLINGS`] labellings' worth
+//!   of label repairs without an answer stops; that Phase-1
 //!   path is then placed by greedy Phase 2 (its plan, or its failure depth for the alternation), and
 //!   `metrics.phase2.greedy_fallbacks` counts it. Within the budget the result is exact.
 //! - **No greedy bound**: [`LazyOptions::upper_bound`] is left unset. When greedy plans, its path is a
@@ -62,6 +63,24 @@ pub(crate) const BATCH: usize = 4;
 /// none exists needs every motion out of every reachable vertex of the deepest layer (hundreds of
 /// thousands on exp3), which is what this caps. Counted in checks, so deterministic.
 pub(crate) const MAX_CHECKS: usize = 5_000;
+
+/// The search's own work one search may do ([`LazyOptions::max_costs`]), in full labellings of its
+/// graph (`Σ n_{k-1}·n_k` edge costs each), before Phase 2 falls back to greedy as for
+/// [`MAX_CHECKS`]. The label repairs after failed checks are what a search that cannot succeed
+/// spends its time on (exp3: about 25 labellings per failing search, 1–2 s each); the searches that
+/// succeed on the bundled scenes need at most 9 (exp2: 8.3, exp3's last path 3.4, fp 3.6).
+pub(crate) const MAX_LABELLINGS: u64 = 12;
+
+/// [`LazyOptions`] of the planner's searches: the batch and both budgets.
+fn budgeted(layers: &[Arc<NodeLayer>], max_checks: Option<usize>) -> LazyOptions {
+    let pairs: u64 = layers.windows(2).map(|w| (w[0].q.len() * w[1].q.len()) as u64).sum();
+    LazyOptions {
+        batch: BATCH,
+        upper_bound: None,
+        max_checks,
+        max_costs: max_checks.map(|_| MAX_LABELLINGS.saturating_mul(pairs.max(1))),
+    }
+}
 
 /// The orientations of the posture grid reachable from the reference, and the M between any two.
 pub(crate) struct Orientations {
@@ -140,6 +159,29 @@ impl Orientations {
 pub(crate) struct NodeLayer {
     orientation: Vec<u16>,
     q: Vec<[f64; 6]>,
+    /// `cols[i][v]` = `q[v][i]`: the joints column by column, for the vectorised cost rows.
+    cols: [Vec<f64>; 6],
+    /// The runs of one orientation, `(orientation, start..end)`, in vertex order (orientation-major).
+    groups: Vec<(u16, std::ops::Range<usize>)>,
+    /// `group_of[v]`: the index in `groups` of `v`'s run.
+    group_of: Vec<u32>,
+}
+
+impl NodeLayer {
+    /// The layer of these vertices; `orientation` must be orientation-major (runs).
+    fn new(orientation: Vec<u16>, q: Vec<[f64; 6]>) -> Self {
+        let cols = std::array::from_fn(|i| q.iter().map(|x| x[i]).collect());
+        let mut groups: Vec<(u16, std::ops::Range<usize>)> = Vec::new();
+        let mut group_of = Vec::with_capacity(q.len());
+        for (v, &o) in orientation.iter().enumerate() {
+            match groups.last_mut() {
+                Some((last, run)) if *last == o => run.end = v + 1,
+                _ => groups.push((o, v..v + 1)),
+            }
+            group_of.push((groups.len() - 1) as u32);
+        }
+        NodeLayer { orientation, q, cols, groups, group_of }
+    }
 }
 
 /// Θ's bits, for cache keys.
@@ -268,6 +310,31 @@ impl LadderGraph for PathGraph<'_, '_> {
         Some(eq11 + self.weight * m as f64)
     }
 
+    /// [`LadderGraph::cost`] for every `from` at once: per orientation run of layer `layer - 1` the
+    /// posture term is one constant, then eq. 11 down the joint columns plus that constant
+    /// ([`cost_row`]). The same operations in the same order as `cost`, so the same bits.
+    fn costs_into(&self, layer: usize, to: usize, out: &mut [f64]) {
+        let (a, b) = (&self.layers[layer - 1], &self.layers[layer]);
+        let ov = b.orientation[to] as usize;
+        POSTURE_ROW.with_borrow_mut(|posture| {
+            posture.clear();
+            posture.extend(a.groups.iter().map(|(o, _)| self.weight * self.orientations.m(*o as usize, ov) as f64));
+            cost_row(self.ctx.validity.robot().weights(), &b.q[to], &a.cols, &a.group_of, posture, out);
+        });
+    }
+
+    /// With Cartesian interpolation the motion from `u` towards an orientation is one check (cached)
+    /// that reaches at most one of its IK solutions: the run of `to`'s orientation.
+    fn siblings(&self, layer: usize, to: usize) -> std::ops::Range<usize> {
+        match self.ctx.motion.interpolation {
+            Interpolation::Cartesian => {
+                let l = &self.layers[layer];
+                l.groups[l.group_of[to] as usize].1.clone()
+            }
+            Interpolation::Joint => to..to + 1,
+        }
+    }
+
     fn stop(&self) -> bool {
         self.ctx.cancelled()
     }
@@ -316,6 +383,83 @@ impl LadderGraph for PathGraph<'_, '_> {
     }
 }
 
+thread_local! {
+    /// The posture term per orientation run, for one cost row (reused: rows are many and short).
+    static POSTURE_ROW: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// `out[u] = Σ_i w_i |qv_i - cols[i][u]| + posture[group_of[u]]`, the sum left to right:
+/// `Robot::weighted_distance(qv, q_u) + posture` bit for bit. With AVX2 when the CPU has it (Rust
+/// never contracts `a * b + c` into an FMA, so the wider lanes give the same bits).
+fn cost_row(w: &[f64; 6], qv: &[f64; 6], cols: &[Vec<f64>; 6], group_of: &[u32], posture: &[f64], out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        unsafe { cost_row_avx2(w, qv, cols, group_of, posture, out) };
+        return;
+    }
+    cost_row_portable(w, qv, cols, group_of, posture, out, 0)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn cost_row_avx2(
+    w: &[f64; 6],
+    qv: &[f64; 6],
+    cols: &[Vec<f64>; 6],
+    group_of: &[u32],
+    posture: &[f64],
+    out: &mut [f64],
+) {
+    use std::arch::x86_64::*;
+    let n = out.len();
+    let c: [&[f64]; 6] = std::array::from_fn(|i| &cols[i][..n]);
+    let g = &group_of[..n];
+    let full = n - n % 4;
+    let sign = _mm256_set1_pd(-0.0);
+    let wv: [__m256d; 6] = std::array::from_fn(|i| _mm256_set1_pd(w[i]));
+    let qq: [__m256d; 6] = std::array::from_fn(|i| _mm256_set1_pd(qv[i]));
+    for base in (0..full).step_by(4) {
+        // w_i * |qv_i - q_i|, then the sum left to right, as `cost_row_portable` (and eq. 11) does.
+        // SAFETY: base + 4 <= n = the length of every column slice and of `out`.
+        let term = |i: usize| {
+            let x = _mm256_loadu_pd(c[i].as_ptr().add(base));
+            _mm256_mul_pd(wv[i], _mm256_andnot_pd(sign, _mm256_sub_pd(qq[i], x)))
+        };
+        let mut acc = term(0);
+        for i in 1..6 {
+            acc = _mm256_add_pd(acc, term(i));
+        }
+        let p = _mm256_set_pd(
+            posture[g[base + 3] as usize],
+            posture[g[base + 2] as usize],
+            posture[g[base + 1] as usize],
+            posture[g[base] as usize],
+        );
+        _mm256_storeu_pd(out.as_mut_ptr().add(base), _mm256_add_pd(acc, p));
+    }
+    cost_row_portable(w, qv, cols, group_of, posture, &mut out[full..], full)
+}
+
+/// [`cost_row`] for `out` = the entries from `offset` on.
+#[inline(always)]
+fn cost_row_portable(
+    w: &[f64; 6],
+    qv: &[f64; 6],
+    cols: &[Vec<f64>; 6],
+    group_of: &[u32],
+    posture: &[f64],
+    out: &mut [f64],
+    offset: usize,
+) {
+    for (j, x) in out.iter_mut().enumerate() {
+        let u = offset + j;
+        let term = |i: usize| w[i] * (qv[i] - cols[i][u]).abs();
+        let eq11 = term(0) + term(1) + term(2) + term(3) + term(4) + term(5);
+        *x = eq11 + posture[group_of[u] as usize];
+    }
+}
+
 impl<'p> Context<'p> {
     /// The vertices of the node keyed `state` at `point` (layers ≥ 1), computed once per plan.
     fn node_layer(&self, state: usize, point: [f64; 3]) -> Arc<NodeLayer> {
@@ -337,14 +481,14 @@ impl<'p> Context<'p> {
                     .collect()
             })
             .collect();
-        let mut layer = NodeLayer { orientation: Vec::new(), q: Vec::new() };
+        let (mut orientation, mut q) = (Vec::new(), Vec::new());
         for (o, qs) in per.into_iter().enumerate() {
-            for q in qs {
-                layer.orientation.push(o as u16);
-                layer.q.push(q);
+            for x in qs {
+                orientation.push(o as u16);
+                q.push(x);
             }
         }
-        let layer = Arc::new(layer);
+        let layer = Arc::new(NodeLayer::new(orientation, q));
         self.global.layers.lock().expect("layer cache").entry(state).or_insert(layer).clone()
     }
 
@@ -366,7 +510,7 @@ impl<'p> Context<'p> {
     ) -> PathGraph<'a, 'p> {
         let orientations = self.orientations.as_ref().expect("global Phase 2 has its orientations");
         let mut layers =
-            vec![Arc::new(NodeLayer { orientation: vec![0; first_configs.len()], q: first_configs.to_vec() })];
+            vec![Arc::new(NodeLayer::new(vec![0; first_configs.len()], first_configs.to_vec()))];
         layers.extend((1..states.len()).map(|k| {
             let layer = self.node_layer(states[k], positions[k]);
             self.reporter.advance(super::Stage::Phase2, 1);
@@ -396,7 +540,7 @@ impl<'p> Context<'p> {
         let out = if exhaustive {
             crate::ladder::exhaustive_shortest_path(&graph)
         } else {
-            lazy_shortest_path(&graph, &LazyOptions { batch: BATCH, upper_bound: None, max_checks })
+            lazy_shortest_path(&graph, &budgeted(&graph.layers, max_checks))
         };
         let r = match out.result {
             Ok(p) => Ok(p.cost),
@@ -432,7 +576,7 @@ impl<'p> Context<'p> {
         let orientations = self.orientations.as_ref().expect("global Phase 2 has its orientations");
         let graph = self.path_graph(states, positions, first_configs);
         let out =
-            lazy_shortest_path(&graph, &LazyOptions { batch: BATCH, upper_bound: None, max_checks: Some(MAX_CHECKS) });
+            lazy_shortest_path(&graph, &budgeted(&graph.layers, Some(MAX_CHECKS)));
         *self.global.edges_checked.lock().expect("counter") += out.stats.edges_checked;
         let cost = out.result.as_ref().ok().map(|p| p.cost);
         *self.global.last.lock().expect("last search") = Some(LastSearch { vertices: out.stats.vertices, cost });
