@@ -434,12 +434,16 @@ fn the_cost_budget_stops_a_search_that_repairs_too_much_and_only_that() {
         g.reset();
         let enough = lazy_shortest_path(&g, &LazyOptions { max_costs: Some(free.stats.costs), ..LazyOptions::default() });
         assert_eq!(enough, free, "seed {seed}");
-        // Budget = the first labelling only: it stops at the first round after a repair.
         g.reset();
         let tight = lazy_shortest_path(&g, &LazyOptions { max_costs: Some(initial), ..LazyOptions::default() });
-        assert!(matches!(tight.result, Err(LadderFailure::CheckBudget { .. })), "seed {seed}: {:?}", tight.result);
+        // Budget = the first labelling only: the search stops before the first round after a repair,
+        // unless it has nothing left to check by then (then it ends as the free one does).
         assert!(tight.stats.costs <= free.stats.costs && tight.stats.edges_checked <= free.stats.edges_checked);
-        stopped += 1;
+        if matches!(tight.result, Err(LadderFailure::CheckBudget { .. })) {
+            stopped += 1;
+        } else {
+            assert_eq!(tight.result, free.result, "seed {seed}");
+        }
     }
     assert!(stopped > 20, "{stopped}");
 }
