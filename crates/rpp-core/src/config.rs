@@ -50,18 +50,20 @@ pub enum Selection {
     First,
 }
 
+/// The finest `posture_step_deg` global Phase 2 accepts (n = 180°/step <= 6: its M table has
+/// (2n)³ grid triples per orientation). An unset `phase2` with a finer step means greedy.
+pub const GLOBAL_MIN_POSTURE_STEP_DEG: f64 = 30.0;
+
 /// Which Phase 2 places the nodes of a Phase-1 path (SPEC §8.1).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Phase2Kind {
     /// The least-cost placement of the whole path over the layered graph of SPEC §8.1 (eq. 11 plus
-    /// `posture_weight_deg · M` per node), found exactly with lazy motion checks. SPEC §8.1 makes
-    /// it the default; it is not yet, because proving a node infeasible can take minutes (exp3 with
-    /// certified motion: 143 s to fail, where greedy fails in 3 s) — see docs/METHOD.md.
-    Global,
-    /// The paper's Algorithm 1 (SPEC §5.3): node by node, lowest M first, never revisited. The
-    /// default for now (see `Global`).
+    /// `posture_weight_deg · M` per node), found exactly with lazy motion checks within a budget
+    /// (greedy's result beyond it). The default (SPEC §8.1).
     #[default]
+    Global,
+    /// The paper's Algorithm 1 (SPEC §5.3): node by node, lowest M first, never revisited.
     Greedy,
 }
 
@@ -171,7 +173,7 @@ impl Default for PlannerConfig {
             certify_depth: 8,
             self_collision: None,
 
-            phase2: Phase2Kind::Greedy,
+            phase2: Phase2Kind::Global,
             posture_weight_deg: DEFAULT_POSTURE_WEIGHT_DEG,
         }
     }

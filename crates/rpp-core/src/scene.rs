@@ -475,6 +475,13 @@ impl Scene {
         let raw: RawScene = serde_path_to_error::deserialize(toml::Value::Table(table.clone()))
             .map_err(|e| path_error(source_name, e))?;
         let mut scene = Self::from_raw(raw, source_name, default_name)?;
+        // The default Phase 2 is global (SPEC §8.1), which tabulates the posture grid's M and so
+        // needs posture_step_deg >= 30; an unset phase2 with a finer step is greedy instead of an
+        // error (a step given explicitly with phase2 = "global" is still refused).
+        let phase2_given = table.get("planner").and_then(|p| p.get("phase2")).is_some();
+        if !phase2_given && scene.planner.posture_step_deg < crate::config::GLOBAL_MIN_POSTURE_STEP_DEG {
+            scene.planner.phase2 = crate::config::Phase2Kind::Greedy;
+        }
         scene.raw = table;
         Ok(scene)
     }

@@ -241,8 +241,9 @@ fn halving_certifies_a_long_free_motion_with_every_envelope() {
 }
 
 /// Benchmark (run by hand: `cargo test --release -p rpp-core --test certify -- --ignored --nocapture`):
-/// Phase-2 time and certificate counts, certified against sampled, for the bundled scenes (greedy
-/// Phase 2, the scenes' own Phase 1) and two small generated-style scenes (Cartesian and joint).
+/// Phase-2 time and certificate counts, certified against sampled, each with greedy and global Phase
+/// 2: the bundled scenes (their own Phase 1), exp3 with A* (Cartesian and joint interpolation), and
+/// the first generated scenes (`rpp generate --seed 7`) of the paper arm and the UR5 that plan.
 #[test]
 #[ignore]
 fn bench_certified_against_sampled() {
@@ -260,21 +261,30 @@ fn bench_certified_against_sampled() {
     scenes.push(("exp3-astar".into(), exp3.clone()));
     let joint = Overrides::parse_assignment("planner.interpolation=\"joint\"").unwrap();
     scenes.push(("exp3-astar-joint".into(), exp3.with_overrides(&joint).unwrap()));
+    for robot in ["paper-6dof", "ur5"] {
+        let generated = rpp_core::generate::generate(robot, 6, 7, None).unwrap();
+        for g in generated.into_iter().take(3) {
+            scenes.push((g.name.clone(), g.problem));
+        }
+    }
     for (name, p) in &scenes {
-        for mode in ["sampled", "certified"] {
-            let o = Overrides::parse_assignment(&format!("planner.motion_check=\"{mode}\"")).unwrap();
-            let q = p.with_overrides(&o).unwrap();
-            take_certify_stats();
-            let out = plan(&q).unwrap();
-            let stats = take_certify_stats();
-            let (status, m) = match &out.plan() {
-                Some(pl) => ("ok", pl.metrics.clone()),
-                None => ("failed", out.failure().unwrap().metrics.clone()),
-            };
-            println!(
-                "{name:18} {mode:9} {status:6} nodes {:3} alternations {:2} phase2 {:.3} s  intervals at once {} after halving {} rejected {}",
-                m.nodes, m.alternations, m.phase2_time_s, stats.at_once, stats.after_halving, stats.rejected
-            );
+        for phase2 in ["greedy", "global"] {
+            for mode in ["sampled", "certified"] {
+                let mut o = Overrides::parse_assignment(&format!("planner.motion_check=\"{mode}\"")).unwrap();
+                o.add_assignment(&format!("planner.phase2=\"{phase2}\"")).unwrap();
+                let q = p.with_overrides(&o).unwrap();
+                take_certify_stats();
+                let out = plan(&q).unwrap();
+                let stats = take_certify_stats();
+                let (status, m) = match &out.plan() {
+                    Some(pl) => ("ok", pl.metrics.clone()),
+                    None => ("failed", out.failure().unwrap().metrics.clone()),
+                };
+                println!(
+                    "{name:18} {phase2:6} {mode:9} {status:6} nodes {:3} alternations {:2} phase2 {:.3} s  intervals at once {} after halving {} rejected {}",
+                    m.nodes, m.alternations, m.phase2_time_s, stats.at_once, stats.after_halving, stats.rejected
+                );
+            }
         }
     }
 }

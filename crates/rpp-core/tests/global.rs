@@ -178,9 +178,16 @@ fn global_plans_are_identical_on_1_2_and_3_threads() {
 
 #[test]
 fn plan_json_reports_phase2_only_for_global() {
-    // Greedy stays the default until global can prove infeasibility quickly (docs/METHOD.md).
+    // Global is the default (SPEC §8.1), except that an unset phase2 with a posture step finer than
+    // global accepts means greedy; asked for explicitly, the finer step is refused.
     let default = Scene::from_toml_str(&unpinned_text("exp1"), "exp1").unwrap();
-    assert_eq!(default.planner.phase2, Phase2Kind::Greedy, "greedy is the default for now");
+    assert_eq!(default.planner.phase2, Phase2Kind::Global, "global is the default");
+    let fine = unpinned_text("exp1").replace("posture_step_deg = 45.0", "posture_step_deg = 15.0") + "\n";
+    assert!(fine.contains("posture_step_deg = 15.0"));
+    assert_eq!(Scene::from_toml_str(&fine, "exp1").unwrap().planner.phase2, Phase2Kind::Greedy);
+    let asked = format!("{fine}phase2 = \"global\"\n");
+    let err = Problem::new(Scene::from_toml_str(&asked, "exp1").unwrap()).unwrap_err().to_string();
+    assert!(err.contains("planner.posture_step_deg") && err.contains("greedy"), "{err}");
     let problem = Problem::new(bundled("exp1")).unwrap();
     let v = json_without_times(&plan(&problem).unwrap());
     assert_eq!(v["planner"]["phase2"], "global");

@@ -71,14 +71,23 @@ pub(crate) const MAX_CHECKS: usize = 5_000;
 /// succeed on the bundled scenes need at most 9 (exp2: 8.3, exp3's last path 3.4, fp 3.6).
 pub(crate) const MAX_LABELLINGS: u64 = 12;
 
-/// [`LazyOptions`] of the planner's searches: the batch and both budgets.
-fn budgeted(layers: &[Arc<NodeLayer>], max_checks: Option<usize>) -> LazyOptions {
+/// Phase-1 paths of one plan on which greedy Phase 2 failed that still get a search (the first
+/// ones); on later ones greedy's failure depth drives the alternation at once, as in the paper. Such
+/// a path is usually infeasible, and proving it costs the whole budget; the search rescues the paths
+/// where greedy's early commitment was the only obstacle (exp2: placed with 0 alternations, greedy
+/// needs 2). A plan that alternates many times (up to `max_alternations`) would otherwise pay a
+/// budget per alternation for rescues that hardly ever come after the first. Measured on 60
+/// generated scenes in docs/METHOD.md.
+pub(crate) const MAX_RESCUES: usize = 1;
+
+/// [`LazyOptions`] of the planner's searches: the batch and the budgets (`None`: unbounded).
+fn budgeted(layers: &[Arc<NodeLayer>], budget: Option<(usize, u64)>) -> LazyOptions {
     let pairs: u64 = layers.windows(2).map(|w| (w[0].q.len() * w[1].q.len()) as u64).sum();
     LazyOptions {
         batch: BATCH,
         upper_bound: None,
-        max_checks,
-        max_costs: max_checks.map(|_| MAX_LABELLINGS.saturating_mul(pairs.max(1))),
+        max_checks: budget.map(|b| b.0),
+        max_costs: budget.map(|b| b.1.saturating_mul(pairs.max(1))),
     }
 }
 
@@ -205,6 +214,8 @@ pub(crate) struct GlobalCache {
     edges_checked: Mutex<usize>,
     /// Searches that ran out of [`MAX_CHECKS`] and fell back to greedy.
     fallbacks: Mutex<usize>,
+    /// Searches made on paths greedy could not place ([`MAX_RESCUES`]).
+    rescues: Mutex<usize>,
     /// The last search: its vertices and, when it found a path, the path's cost.
     last: Mutex<Option<LastSearch>>,
 }
@@ -225,6 +236,7 @@ impl GlobalCache {
             motions: Mutex::default(),
             edges_checked: Mutex::new(0),
             fallbacks: Mutex::new(0),
+            rescues: Mutex::new(0),
             last: Mutex::new(None),
         }
     }
@@ -540,7 +552,7 @@ impl<'p> Context<'p> {
         let out = if exhaustive {
             crate::ladder::exhaustive_shortest_path(&graph)
         } else {
-            lazy_shortest_path(&graph, &budgeted(&graph.layers, max_checks))
+            lazy_shortest_path(&graph, &budgeted(&graph.layers, max_checks.map(|m| (m, MAX_LABELLINGS))))
         };
         let r = match out.result {
             Ok(p) => Ok(p.cost),
@@ -574,9 +586,18 @@ impl<'p> Context<'p> {
         first_configs: &[[f64; 6]],
     ) -> std::result::Result<Phase2Ok, Phase2Fail> {
         let orientations = self.orientations.as_ref().expect("global Phase 2 has its orientations");
+        // Greedy first (milliseconds): its plan is what a search out of budget returns, and where it
+        // fails only the first MAX_RESCUES paths are searched.
+        let greedy = self.place_greedy(states, positions, first_configs);
+        if greedy.is_err() {
+            let mut rescues = self.global.rescues.lock().expect("counter");
+            if *rescues >= MAX_RESCUES {
+                return greedy;
+            }
+            *rescues += 1;
+        }
         let graph = self.path_graph(states, positions, first_configs);
-        let out =
-            lazy_shortest_path(&graph, &budgeted(&graph.layers, Some(MAX_CHECKS)));
+        let out = lazy_shortest_path(&graph, &budgeted(&graph.layers, Some((MAX_CHECKS, MAX_LABELLINGS))));
         *self.global.edges_checked.lock().expect("counter") += out.stats.edges_checked;
         let cost = out.result.as_ref().ok().map(|p| p.cost);
         *self.global.last.lock().expect("last search") = Some(LastSearch { vertices: out.stats.vertices, cost });
@@ -613,7 +634,7 @@ impl<'p> Context<'p> {
             }
             Err(LadderFailure::CheckBudget { .. }) => {
                 *self.global.fallbacks.lock().expect("counter") += 1;
-                self.place_greedy(states, positions, first_configs)
+                greedy
             }
             Err(LadderFailure::OverBound { .. }) => unreachable!("the search runs without a bound"),
         }
