@@ -64,6 +64,14 @@ impl<'p> Validity<'p> {
         Ok(q)
     }
 
+    /// [`Validity::admit`] of a raw IK solution at itself (`reference = raw`), bit for bit, with the
+    /// in-limits fast path of `Robot::nearest_equivalent_of_itself`.
+    pub(crate) fn admit_itself(&self, raw: &[f64; 6]) -> Result<[f64; 6], Rejection> {
+        let q = self.robot().nearest_equivalent_of_itself(raw).map_err(|j| Rejection::Limits { joint: j as u8 + 1 })?;
+        check_configuration(self.checker, &q, self.eps)?;
+        Ok(q)
+    }
+
     /// The verdict of every raw IK solution of `pose`, each admitted at itself, in IK order; a pose
     /// without IK solution yields one `Err(NoIk)`.
     pub(crate) fn verdicts(&self, pose: &Isometry3<f64>) -> Verdicts<'p> {
@@ -123,6 +131,6 @@ impl Iterator for Verdicts<'_> {
         }
         let s = self.sols.get(self.next)?;
         self.next += 1;
-        Some(self.validity.admit(&s.q, &s.q))
+        Some(self.validity.admit_itself(&s.q))
     }
 }

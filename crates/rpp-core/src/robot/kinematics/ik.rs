@@ -653,6 +653,23 @@ impl Robot {
         Ok(out)
     }
 
+    /// `nearest_equivalent(q, q)` bit for bit, without its three divisions and three libm roundings
+    /// per joint when every joint is already inside its limits (the common case of a raw IK solution
+    /// admitted at itself). With the reference equal to `q` the preferred shift is k = 0, and
+    /// `equivalent_range` gives `lo <= 0 <= hi` exactly when `min - 1e-9 <= q <= max + 1e-9` (the sign
+    /// of a rounded difference is the sign of the exact one); the result is then `q + 2π·0 = q + 0.0`.
+    /// Anything else (outside the limits, non-finite) goes to `nearest_equivalent` itself.
+    #[inline]
+    pub(crate) fn nearest_equivalent_of_itself(&self, q: &[f64; 6]) -> std::result::Result<[f64; 6], usize> {
+        let j = self.joints();
+        if (0..6).all(|i| j[i].min - 1e-9 <= q[i] && q[i] <= j[i].max + 1e-9) {
+            // `+ 0.0` turns -0.0 into 0.0, as `q + 2π·0` does.
+            Ok(q.map(|v| v + 0.0))
+        } else {
+            self.nearest_equivalent(q, q)
+        }
+    }
+
     /// Range `lo..=hi` of `k` with `q + 2πk` inside the limits of joint `i` (empty when `lo > hi`).
     fn equivalent_range(&self, i: usize, q: f64) -> (i64, i64) {
         let j = &self.joints()[i];
@@ -660,5 +677,43 @@ impl Robot {
         let hi = ((j.max + 1e-9 - q) / (2.0 * PI)).floor();
         // Limits are finite (validated), so these are small integers.
         (lo.clamp(-1e6, 1e6) as i64, hi.clamp(-1e6, 1e6) as i64)
+    }
+}
+
+#[cfg(test)]
+mod itself_tests {
+    use crate::robot::Robot;
+    use proptest::prelude::*;
+    use std::f64::consts::PI;
+
+    proptest! {
+        #[test]
+        fn nearest_equivalent_of_itself_is_bitwise_nearest_equivalent(
+            q in proptest::array::uniform6(-4.0 * PI..4.0 * PI),
+            name in proptest::sample::select(vec!["paper-6dof", "ur5", "puma560"]),
+        ) {
+            let robot = Robot::preset(name).expect("preset");
+            let want = robot.nearest_equivalent(&q, &q).map(|v| v.map(f64::to_bits));
+            let got = robot.nearest_equivalent_of_itself(&q).map(|v| v.map(f64::to_bits));
+            prop_assert_eq!(got, want);
+        }
+    }
+
+    #[test]
+    fn edges_of_the_limits_signed_zero_and_nan() {
+        let robot = Robot::preset("paper-6dof").expect("preset");
+        let j = robot.joints();
+        let cases: [[f64; 6]; 6] = [
+            std::array::from_fn(|i| j[i].min - 1e-9),
+            std::array::from_fn(|i| j[i].max + 1e-9),
+            std::array::from_fn(|i| j[i].max + 2e-9),
+            std::array::from_fn(|i| j[i].min - 2e-9),
+            [-0.0; 6],
+            [f64::NAN; 6],
+        ];
+        for q in cases {
+            let want = robot.nearest_equivalent(&q, &q).map(|v| v.map(f64::to_bits));
+            assert_eq!(robot.nearest_equivalent_of_itself(&q).map(|v| v.map(f64::to_bits)), want, "q = {q:?}");
+        }
     }
 }
