@@ -8,6 +8,7 @@
 use crate::collision::{ClearanceProfile, CollisionChecker, ProfileCaps, MAX_SEGMENTS};
 use crate::config::{Interpolation, MotionCheck, PlannerConfig};
 use crate::pose::wrap_angle;
+use crate::robot::kinematics::ik::IkSolutions;
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use std::fmt;
@@ -241,7 +242,11 @@ fn wrap_near(a: f64) -> f64 {
 /// 2π (least largest wrapped difference, then least summed difference, then branch order), unwrapped to
 /// `prev + wrap(q - prev)` so that a joint never crosses ±180° by wrapping.
 pub fn continue_branch(checker: &CollisionChecker, pose: &Isometry3<f64>, prev: &[f64; 6]) -> Option<[f64; 6]> {
-    let sols = checker.robot().ik_raw(pose);
+    nearest_branch(&checker.robot().ik_raw(pose), prev)
+}
+
+/// [`continue_branch`] on the IK solutions of the pose, already computed.
+fn nearest_branch(sols: &IkSolutions, prev: &[f64; 6]) -> Option<[f64; 6]> {
     let mut best: Option<([f64; 6], f64, f64)> = None;
     for s in sols.iter() {
         let d: [f64; 6] = std::array::from_fn(|i| wrap_near(s.q[i] - prev[i]));
@@ -298,7 +303,7 @@ pub fn cartesian_motion_from_valid(
     for i in 1..=n {
         let s0 = (i - 1) as f64 / n as f64;
         let s1 = if i == n { 1.0 } else { i as f64 / n as f64 };
-        tracker.interval(s0, s1, 0)?;
+        tracker.interval(s0, s1, 0, None)?;
     }
     let out = tracker.out;
     if params.motion_check == MotionCheck::Certified {
@@ -484,17 +489,26 @@ impl Tracker<'_> {
     }
 
     /// Extends the motion from the sample at `s0` (the last one) to `s1`, halving on jumps.
-    fn interval(&mut self, s0: f64, s1: f64, halvings: u32) -> Result<(), Rejection> {
+    /// `known`: the IK solutions of the pose at `s1` when the caller has them (the right half of a
+    /// halved interval ends where the whole did: same `s1`, same pose, same solutions, so they are
+    /// passed down instead of solved again).
+    fn interval(&mut self, s0: f64, s1: f64, halvings: u32, known: Option<IkSolutions>) -> Result<(), Rejection> {
         let prev = *self.out.last().expect("the first sample is q_from");
-        let pose = if s1 == 1.0 { *self.to } else { self.pose(s1) };
-        let q = continue_branch(self.checker, &pose, &prev).ok_or(Rejection::NoIk)?;
+        let sols = match known {
+            Some(sols) => sols,
+            None => {
+                let pose = if s1 == 1.0 { *self.to } else { self.pose(s1) };
+                self.checker.robot().ik_raw(&pose)
+            }
+        };
+        let q = nearest_branch(&sols, &prev).ok_or(Rejection::NoIk)?;
         if max_step(&prev, &q) > self.params.max_joint_step {
             if halvings >= MAX_HALVINGS {
                 return Err(Rejection::Jump);
             }
             let mid = 0.5 * (s0 + s1);
-            self.interval(s0, mid, halvings + 1)?;
-            return self.interval(mid, s1, halvings + 1);
+            self.interval(s0, mid, halvings + 1, None)?;
+            return self.interval(mid, s1, halvings + 1, Some(sols));
         }
         check_configuration(self.checker, &q, self.params.singularity_eps)?;
         self.out.push(q);
