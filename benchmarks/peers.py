@@ -116,7 +116,7 @@ class Table:
         print(f"  {what}: rpp {self.rows[-1][1]}, {peer} {self.rows[-1][3]}, rpp/peer {ratio}  {note}", flush=True)
 
     def markdown(self) -> str:
-        head = "| what | rpp | peer | peer | rpp / peer | note |\n|---|---|---|---|---|---|\n"
+        head = "| what | rpp | peer | peer time | rpp / peer | note |\n|---|---|---|---|---|---|\n"
         return head + "".join(f"| {' | '.join(r)} |\n" for r in self.rows)
 
 
