@@ -28,9 +28,16 @@
 //!
 //! **Cost.** Proportional to the number of integration steps: about `duration / time_step` on
 //! straight stretches, more on blends (where the step is shortened to bound the tangent's turn).
-//! A 200-sample smooth trajectory of 1.7 s takes about 6 ms, 1,000 samples about 30 ms
-//! (`benches/timing.rs`, a shared 2-core machine); the path derivatives of the last point are
-//! memoised, the limit curves are not cached per segment.
+//! On a dense path nearly every blend has a switching point and long stretches decelerate below
+//! the limit curve; there the paper's loop (backward from the next switching point, forward, hit
+//! again) integrates each lower backward curve over the ones before it, quadratic in the number of
+//! switching points (172,000 steps for the 1,000-sample benchmark path). Before integrating from a
+//! switching point, the solver therefore checks whether the next one's backward curve passes below
+//! it (a short integration over the gap between them) and skips it if so: backward curves never
+//! cross (§V), so the skipped curve could never be part of the profile, and the result is the same
+//! (8,300 steps on that path, bit-identical duration). `benches/timing.rs`: 1,000 samples 44 → 7.6
+//! ms, 200 samples 12.8 → 4.3 ms in one run on a shared 2-core machine. The path derivatives of
+//! the last point are memoised, the limit curves are not cached per segment.
 
 mod path;
 mod phase_plane;

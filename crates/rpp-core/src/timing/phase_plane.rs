@@ -322,6 +322,8 @@ impl<'a> Plane<'a> {
     pub fn solve(mut self) -> Result<Profile, String> {
         let switches = self.switching_points();
         let length = self.path.length;
+        let last_seg = self.path.segments.len() - 1;
+        let acc_end = self.acc_bounds(last_seg, length, 0.0).0;
         let mut prof = vec![Pt { s: 0.0, v: 0.0 }];
         let mut acc = self.acc_bounds(0, 0.0, 0.0).1;
         let mut run_start = 0.0;
@@ -330,8 +332,37 @@ impl<'a> Plane<'a> {
                 Forward::End => break,
                 Forward::Hit(s_hit) => {
                     let from = s_hit.max(run_start + 1e-12 * (1.0 + run_start));
-                    let i = switches.partition_point(|p| p.s < from);
-                    let Some(sw) = switches.get(i).copied() else { break };
+                    let mut i = switches.partition_point(|p| p.s < from);
+                    let Some(mut sw) = switches.get(i).copied() else { break };
+                    // Skip the switching points whose backward curve is undercut by the next
+                    // one's (or the end's): the algorithm would integrate it, continue forward,
+                    // hit the curve again and integrate the lower curve back over it — on a
+                    // dense path, where every blend has a switching point and long stretches
+                    // decelerate below the limit curve, that retracing is quadratic. Transitive:
+                    // a curve below the next one's is below everything the next one is.
+                    let mut to_end = false;
+                    loop {
+                        let (ns, nv, nacc) = match switches.get(i + 1) {
+                            Some(n) => (n.s, n.v, n.acc_before),
+                            None => (length, 0.0, acc_end),
+                        };
+                        match self.reach_back(ns, nv, nacc, sw.s)? {
+                            Some(v) if v < sw.v => match switches.get(i + 1) {
+                                Some(n) => {
+                                    i += 1;
+                                    sw = *n;
+                                }
+                                None => {
+                                    to_end = true;
+                                    break;
+                                }
+                            },
+                            _ => break,
+                        }
+                    }
+                    if to_end {
+                        break;
+                    }
                     while prof.len() > 1 && prof.last().is_some_and(|p| p.s > sw.s) {
                         prof.pop();
                     }
@@ -344,8 +375,6 @@ impl<'a> Plane<'a> {
         while prof.len() > 1 && prof.last().is_some_and(|p| p.s > length) {
             prof.pop();
         }
-        let k = self.path.segments.len() - 1;
-        let acc_end = self.acc_bounds(k, length, 0.0).0;
         self.backward(&mut prof, length, 0.0, acc_end)?;
         Ok(Profile { knots: prof, fallbacks: self.fallbacks })
     }
@@ -479,45 +508,12 @@ impl<'a> Plane<'a> {
         loop {
             self.count_step()?;
             let seg_start = self.seg(k).s0;
-            let (lo, hi) = self.acc_bounds(k, s, v);
-            let mut a = if first { acc } else { lo.min(hi) };
-            let dt = self.step(k, v, first);
-            if !first {
-                // Corrector, as in forward integration: the bound at the step's start, iterated
-                // (each pass only raises `a`).
-                for _ in 0..CORRECTOR_PASSES {
-                    let v0 = v - dt * a;
-                    let s0 = (s - 0.5 * dt * (v + v0)).max(seg_start);
-                    if v0.is_nan() || v0 <= 0.0 {
-                        break;
-                    }
-                    let (lo0, _) = self.acc_bounds(k, s0, v0);
-                    if lo0 > a && lo0 <= hi {
-                        a = lo0;
-                    } else {
-                        break;
-                    }
-                }
-            }
+            let st = self.back_step(k, s, v, if first { Some(acc) } else { None }, seg_start);
             first = false;
-            let mut v0 = v - dt * a;
-            if v0 < 0.5 * v {
-                // s̈_min > 0 would stop the backward curve: coast back instead.
-                self.fallbacks += 1;
-                a = 0.5 * v / dt;
-                v0 = 0.5 * v;
-            }
-            let mut ds = 0.5 * dt * (v + v0);
-            let at_start = s - ds <= seg_start;
-            if at_start {
-                ds = s - seg_start;
-                v0 = (v * v - 2.0 * a * ds).max(0.0).sqrt();
-            }
-            let s0 = if at_start { seg_start } else { s - ds };
-            let m0 = self.mvc(k, s0);
-            if v0 > m0 * (1.0 + 1e-9) {
-                self.fallbacks += 1;
-                v0 = m0;
+            self.fallbacks += st.coasted as usize + st.clamped as usize;
+            let (s0, mut v0, at_start) = (st.s0, st.v0, st.at_floor);
+            if st.clamped {
+                v0 = st.m0;
             }
             // Intersection with the profile on [s0, s], in (s, ṡ²) where both are linear.
             let (xa, xb) = (v0 * v0, v * v);
@@ -581,6 +577,96 @@ impl<'a> Plane<'a> {
                 k -= 1;
             }
         }
+    }
+}
+
+/// One backward integration step (see [`Plane::back_step`]).
+struct BackStep {
+    /// Where the step ends (`s0 < s`) and the speed there.
+    s0: f64,
+    v0: f64,
+    /// The step was cut at its floor (the segment's start, or the point a caller asked for).
+    at_floor: bool,
+    /// `s̈_min > 0` would have stopped the curve within the step; it coasts back instead.
+    coasted: bool,
+    /// The step ends above the limit curve `m0` (more than rounding): the curve left the
+    /// admissible region.
+    clamped: bool,
+    m0: f64,
+}
+
+impl Plane<'_> {
+    /// One step of the backward integration from `(s, v)` on segment `k` with `s̈_min` (or the
+    /// prescribed `acc` of a curve's first step), never past `floor` (≥ the segment's start).
+    /// The constant-`s̈` piece ends at `ṡ₀ = ṡ − Δt s̈`, `Δs = Δt (ṡ + ṡ₀)/2`; cut at the floor,
+    /// `ṡ₀ = √(ṡ² − 2 s̈ Δs)` (`ṡ²` is linear in `s` for constant `s̈`).
+    fn back_step(&self, k: usize, s: f64, v: f64, acc: Option<f64>, floor: f64) -> BackStep {
+        let seg_start = self.seg(k).s0;
+        let (lo, hi) = self.acc_bounds(k, s, v);
+        let mut a = acc.unwrap_or(lo.min(hi));
+        let dt = self.step(k, v, acc.is_some());
+        if acc.is_none() {
+            // Corrector, as in forward integration: the bound at the step's start, iterated
+            // (each pass only raises `a`).
+            for _ in 0..CORRECTOR_PASSES {
+                let v0 = v - dt * a;
+                let s0 = (s - 0.5 * dt * (v + v0)).max(seg_start);
+                if v0.is_nan() || v0 <= 0.0 {
+                    break;
+                }
+                let (lo0, _) = self.acc_bounds(k, s0, v0);
+                if lo0 > a && lo0 <= hi {
+                    a = lo0;
+                } else {
+                    break;
+                }
+            }
+        }
+        let mut v0 = v - dt * a;
+        let coasted = v0 < 0.5 * v;
+        if coasted {
+            // s̈_min > 0 would stop the backward curve: coast back instead.
+            a = 0.5 * v / dt;
+            v0 = 0.5 * v;
+        }
+        let mut ds = 0.5 * dt * (v + v0);
+        let at_floor = s - ds <= floor;
+        if at_floor {
+            ds = s - floor;
+            v0 = (v * v - 2.0 * a * ds).max(0.0).sqrt();
+        }
+        let s0 = if at_floor { floor } else { s - ds };
+        let m0 = self.mvc(k, s0);
+        BackStep { s0, v0, at_floor, coasted, clamped: v0 > m0 * (1.0 + 1e-9), m0 }
+    }
+
+    /// The speed at `s_to` (< `s_from`) of the backward curve from `(s_from, v_from)` (first
+    /// step `acc`), or `None` when the curve leaves the admissible region (above the limit curve,
+    /// or coasting) before it gets there. Used to skip switching points whose backward curve a
+    /// later one's undercuts: two backward curves are solutions of the same ODE `dṡ/ds =
+    /// s̈_min/ṡ` and never cross, so a curve below another at one `s` is below it at every
+    /// smaller `s`, and the upper one can never be part of the profile (§V).
+    fn reach_back(&mut self, s_from: f64, v_from: f64, acc: f64, s_to: f64) -> Result<Option<f64>, String> {
+        let mut k = self.path.seg_before(s_from);
+        let (mut s, mut v) = (s_from, v_from);
+        let mut first = true;
+        while s > s_to {
+            self.count_step()?;
+            let floor = self.seg(k).s0.max(s_to);
+            let st = self.back_step(k, s, v, if first { Some(acc) } else { None }, floor);
+            first = false;
+            if st.coasted || st.clamped {
+                return Ok(None);
+            }
+            (s, v) = (st.s0, st.v0);
+            if st.at_floor && s > s_to {
+                if k == 0 {
+                    return Ok(None);
+                }
+                k -= 1;
+            }
+        }
+        Ok(Some(v))
     }
 }
 
