@@ -428,6 +428,7 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     mode = doc.get("mode", "rpp")
     interp = planner.get("interpolation", "cartesian")
     smoothed = planner.get("smoothing", "none") != "none"
+    blend_r = float(planner.get("blend_radius_m", 0.0) or 0.0)
 
     nodes = doc["nodes"]
     traj = doc["trajectory"]
@@ -524,21 +525,42 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
         return
     seg = np.array([int(s["segment"]) for s in traj])
     tq = np.array([_vec(s["joints_deg"], 6) for s in traj])
+    # SPEC §8.6 blends: `blend: true` marks the samples of the curve that rounds the corner at node
+    # segment + 1; they end their segment, and the next segment starts where the blend ends.
+    on_blend = np.array([s.get("blend", False) is True for s in traj])
+    if on_blend.any() and blend_r <= 0.0:
+        rep.add("blend", f"{int(on_blend.sum())} sample(s) marked blend but planner.blend_radius_m is {blend_r}")
+    blended_corner = np.zeros(len(nodes), dtype=bool)  # node t is rounded by a blend
+    for kseg in range(len(nodes) - 1):
+        idx = np.nonzero(seg == kseg)[0]
+        fl = on_blend[idx]
+        if fl.any():
+            first = int(np.argmax(fl))
+            if not fl[first:].all() or first == 0:
+                rep.add("blend", f"segment {kseg}: blend samples are not one run that ends the segment")
+            if kseg == len(nodes) - 2:
+                rep.add("blend", "the last segment ends in a blend: the target is not a corner")
+            blended_corner[kseg + 1] = True
     if seg[0] != 0 or np.any(np.diff(seg) < 0) or np.any(np.diff(seg) > 1) or seg[-1] != len(nodes) - 2:
         rep.add("trajectory", f"segment indices are not 0..{len(nodes) - 2} in order (got {sorted(set(seg.tolist()))[:12]}...)")
     for kseg in range(len(nodes) - 1):
         idx = np.nonzero(seg == kseg)[0]
-        if len(idx) < 2:
+        # After a blend the segment starts at the blend's end, the previous segment's last sample.
+        if len(idx) < (1 if blended_corner[kseg] else 2):
             rep.add("trajectory", f"segment {kseg} has {len(idx)} sample(s)")
             continue
-        if np.max(np.abs(tq[idx[0]] - nq[kseg])) > 1e-9:
+        if not blended_corner[kseg] and np.max(np.abs(tq[idx[0]] - nq[kseg])) > 1e-9:
             rep.add("trajectory", f"segment {kseg} starts at {tq[idx[0]].tolist()}, node {kseg} has {nq[kseg].tolist()}")
-        if np.max(np.abs(tq[idx[-1]] - nq[kseg + 1])) > 1e-9:
+        if not blended_corner[kseg + 1] and np.max(np.abs(tq[idx[-1]] - nq[kseg + 1])) > 1e-9:
             rep.add("trajectory", f"segment {kseg} ends at {tq[idx[-1]].tolist()}, node {kseg + 1} has {nq[kseg + 1].tolist()}")
         dq = np.max(np.abs(np.diff(tq[idx], axis=0)), axis=1)
         lim = float(planner["max_joint_step_deg"]) + STEP_TOL
         for i in np.nonzero(dq > lim)[0]:
             rep.add("jump", f"segment {kseg} samples {i}->{i + 1}: a joint moves {dq[i]:.9g} deg > {lim - STEP_TOL}")
+    # Where a blend ends one segment, the next one continues from its last sample: no jump there.
+    for i in np.nonzero(np.diff(seg) == 1)[0]:
+        if blended_corner[seg[i + 1]] and np.max(np.abs(tq[i + 1] - tq[i])) > float(planner["max_joint_step_deg"]) + STEP_TOL:
+            rep.add("jump", f"samples {i}->{i + 1} after the blend at node {seg[i + 1]}: a joint moves more than max_joint_step_deg")
 
     bad = np.nonzero(np.any(tq < qmin - LIMIT_TOL, axis=1) | np.any(tq > qmax + LIMIT_TOL, axis=1))[0]
     for i in bad:
@@ -578,8 +600,20 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
     ee_r = ee[:, :3, :3]
     if interp == "cartesian":
         ms = float(planner["motion_step_m"]) + STEP_TOL
+        # Blend samples: within the blend radius of their corner node (so within it of the
+        # polyline), and no farther apart than motion_step_m from their neighbours.
+        for i in np.nonzero(on_blend)[0]:
+            corner = npos[seg[i] + 1]
+            off = float(np.linalg.norm(ee_p[i] - corner))
+            if off > blend_r + POS_TOL:
+                rep.add("blend", f"sample {i} (segment {seg[i]}): tool {ee_p[i].round(6).tolist()} is {off:.9g} m from "
+                        f"its corner {corner.tolist()}, over blend_radius_m {blend_r}")
+        gaps_all = np.linalg.norm(np.diff(ee_p, axis=0), axis=1)
+        for i in np.nonzero((on_blend[1:] | on_blend[:-1]) & (gaps_all > ms))[0]:
+            rep.add("motion_step", f"samples {i}->{i + 1} at a blend: end-effector moves {gaps_all[i]:.9g} m > {ms - STEP_TOL}")
         for kseg in range(len(nodes) - 1):
-            idx = np.nonzero(seg == kseg)[0]
+            # The straight part of the segment (all of it without blends) lies on its line.
+            idx = np.nonzero((seg == kseg) & ~on_blend)[0]
             if len(idx) < 2:
                 continue
             p0, p1 = npos[kseg], npos[kseg + 1]
@@ -621,7 +655,27 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
         if got_a.shape != want_a.shape or np.max(np.abs(got_a - want_a), initial=0.0) > tol:
             rep.add("metrics", f"{name} = {got} but the plan gives {np.round(want_a, 9).tolist()}")
 
-    close("path_length_m", metrics["path_length_m"], np.sum(np.linalg.norm(np.diff(npos, axis=0), axis=1)))
+    polyline = np.sum(np.linalg.norm(np.diff(npos, axis=0), axis=1))
+    if blended_corner.any():
+        # Blends cut corners: the tool path is no longer than the polyline and no shorter than the
+        # chords between its samples (a polyline inscribed in a curve is never longer than it).
+        ee_chords = float(np.sum(np.linalg.norm(np.diff(ee_p, axis=0), axis=1)))
+        if not (ee_chords - METRIC_TOL <= metrics["path_length_m"] <= polyline + METRIC_TOL):
+            rep.add("metrics", f"path_length_m {metrics['path_length_m']} of a blended path is not between its chords "
+                    f"{ee_chords:.9g} and the polyline {polyline:.9g}")
+    else:
+        close("path_length_m", metrics["path_length_m"], polyline)
+    bm = metrics.get("blends")
+    if blend_r > 0.0:
+        if not isinstance(bm, dict):
+            rep.add("blend", "planner.blend_radius_m > 0 but metrics.blends is missing")
+        else:
+            if bm.get("corners") != len(nodes) - 2 or bm.get("blended", 0) + bm.get("sharp", 0) != len(nodes) - 2:
+                rep.add("blend", f"metrics.blends {bm} does not count the {len(nodes) - 2} corners")
+            if bm.get("blended") != int(blended_corner.sum()):
+                rep.add("blend", f"metrics.blends.blended {bm.get('blended')} but {int(blended_corner.sum())} corners have blend samples")
+    elif bm is not None:
+        rep.add("blend", f"metrics.blends {bm} without planner.blend_radius_m")
     if metrics["nodes"] != len(nodes):
         rep.add("metrics", f"nodes = {metrics['nodes']} but the plan has {len(nodes)}")
     rng = tq.max(axis=0) - tq.min(axis=0)
@@ -639,7 +693,9 @@ def _check_ok(doc: dict, rep: _Report, dense: int = 0):
         rep.add("metrics", f"alternations {metrics.get('alternations')!r} is not a non-negative integer")
     ph1 = metrics.get("phase1") or {}
     opt = ph1.get("optimal_length_m")
-    if isinstance(opt, (int, float)) and metrics["path_length_m"] < opt - 1e-9 and not smoothed:
+    # Shortcuts leave the lattice and blends cut corners: both may beat the lattice optimum.
+    cut = smoothed or bool(blended_corner.any())
+    if isinstance(opt, (int, float)) and metrics["path_length_m"] < opt - 1e-9 and not cut:
         rep.add("metrics", f"path_length_m {metrics['path_length_m']} is shorter than the optimum {opt}")
     ms_ = ph1.get("min_steps")
     if isinstance(ms_, int) and len(nodes) - 1 < ms_ and not smoothed:

@@ -401,6 +401,64 @@ impl Bounds {
 }
 
 /// Whether any value of a profile shows contact (or NaN).
+/// Motion of the tool along a curve of poses, `pose_at(u)` for `u` in [0, 1] (a corner blend,
+/// SPEC §8.6), from configuration `q_from` at `pose_at(0)`, which the caller has already passed
+/// through [`check_configuration`] (the last sample of a valid motion). Checked exactly as
+/// [`cartesian_motion_from_valid`] checks a straight segment: `intervals` equal steps of `u`
+/// (the caller makes them no longer than `step_m` along the tool path and `max_joint_step` in
+/// rotation), each sample on the branch continuing the previous one, halved on a joint jump, every
+/// sample passing [`check_configuration`], and with `motion_check = "certified"` no sign change of
+/// `det J` and the clearance certificate between samples (SPEC §8.5).
+pub fn curve_motion_from_valid(
+    checker: &CollisionChecker,
+    params: &MotionParams,
+    pose_at: &dyn Fn(f64) -> Isometry3<f64>,
+    intervals: usize,
+    q_from: &[f64; 6],
+) -> Result<Vec<[f64; 6]>, Rejection> {
+    let n = intervals.clamp(1, MAX_INTERVALS);
+    let mut walk = CurveWalk { checker, params, pose_at, out: Vec::with_capacity(n + 1) };
+    walk.out.push(*q_from);
+    for i in 1..=n {
+        let s0 = (i - 1) as f64 / n as f64;
+        let s1 = if i == n { 1.0 } else { i as f64 / n as f64 };
+        walk.interval(s0, s1, 0)?;
+    }
+    let out = walk.out;
+    if params.motion_check == MotionCheck::Certified {
+        no_singular_crossing(checker, &out)?;
+        certify_samples(checker, params, &out)?;
+    }
+    Ok(out)
+}
+
+/// State of one [`curve_motion_from_valid`]: samples so far (the last is the current one).
+struct CurveWalk<'a> {
+    checker: &'a CollisionChecker,
+    params: &'a MotionParams,
+    pose_at: &'a dyn Fn(f64) -> Isometry3<f64>,
+    out: Vec<[f64; 6]>,
+}
+
+impl CurveWalk<'_> {
+    /// As [`Tracker::interval`]: from the sample at `u0` (the last one) to `u1`, halving on jumps.
+    fn interval(&mut self, u0: f64, u1: f64, halvings: u32) -> Result<(), Rejection> {
+        let prev = *self.out.last().expect("the first sample is q_from");
+        let q = continue_branch(self.checker, &(self.pose_at)(u1), &prev).ok_or(Rejection::NoIk)?;
+        if max_step(&prev, &q) > self.params.max_joint_step {
+            if halvings >= MAX_HALVINGS {
+                return Err(Rejection::Jump);
+            }
+            let mid = 0.5 * (u0 + u1);
+            self.interval(u0, mid, halvings + 1)?;
+            return self.interval(mid, u1, halvings + 1);
+        }
+        check_configuration(self.checker, &q, self.params.singularity_eps)?;
+        self.out.push(q);
+        Ok(())
+    }
+}
+
 fn touches(p: &ClearanceProfile) -> bool {
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
     let bad = |v: &f64| !(*v > 0.0);

@@ -368,6 +368,12 @@ pub struct Sample {
     /// and this is the value of the piece that starts at or before `t_s`). `None` when `t_s` is.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub acceleration_deg_s2: Option<[f64; 6]>,
+    /// The sample lies on the corner blend (SPEC §8.6, `blend_radius_m > 0`) that rounds the corner
+    /// at node `segment + 1`, not on the straight segment; omitted (false) everywhere else, so a
+    /// plan without blends is unchanged. The samples of a segment that starts after a blend begin
+    /// at the blend's end, not at the node.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub blend: bool,
 }
 
 /// How far the reached pose is from the target.
@@ -461,6 +467,24 @@ pub struct Metrics {
     /// The path before smoothing, when `planner.smoothing` is not `none` (SPEC §8.6).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub smoothing: Option<SmoothingMetrics>,
+    /// What the corner blends did, when `planner.blend_radius_m > 0` (SPEC §8.6).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub blends: Option<BlendMetrics>,
+}
+
+/// Corner blends of the tool path (SPEC §8.6): of the plan's interior nodes, how many corners were
+/// rounded and how many stayed sharp (the blend failed a check of SPEC §5.4/§8.5, or a neighbouring
+/// segment has no length to blend along).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BlendMetrics {
+    /// `planner.blend_radius_m`, metres: no blended sample is farther than this from its corner node.
+    pub radius_m: f64,
+    /// Interior nodes (corners) of the plan.
+    pub corners: usize,
+    /// Corners rounded by a blend.
+    pub blended: usize,
+    /// Corners kept sharp.
+    pub sharp: usize,
 }
 
 /// What smoothing changed: the placed path's figures before it (the plan's own metrics are after).

@@ -3,7 +3,7 @@
 //! builds a lattice or a collision checker from a scene.
 
 use crate::collision::{CollisionChecker, CollisionWorld, LinkClearance};
-use crate::config::{Mode, SearchKind};
+use crate::config::{Interpolation, Mode, SearchKind};
 use crate::error::{Result, RppError};
 use crate::lattice::Lattice;
 use crate::robot::Robot;
@@ -241,11 +241,16 @@ fn validate(scene: &Scene) -> Result<(Lattice, CollisionWorld)> {
     if p.blend_radius_m < 0.0 {
         return err("planner.blend_radius_m", format!("must be >= 0, got {}", p.blend_radius_m));
     }
-    if p.blend_radius_m > 0.0 {
-        // Not built yet (SPEC §8.6): refusing is better than silently planning sharp corners.
+    if p.blend_radius_m > 0.0 && p.interpolation == Interpolation::Joint {
+        // Blends round the corners of the tool's polyline (SPEC §8.6); joint interpolation has
+        // no polyline to round, and refusing is better than silently planning sharp corners.
         return err(
             "planner.blend_radius_m",
-            format!("corner blends are not implemented yet; only 0 is accepted, got {}", p.blend_radius_m),
+            format!(
+                "corner blends round the tool path of interpolation = \"cartesian\"; with \"joint\" only 0 is \
+                 accepted, got {}",
+                p.blend_radius_m
+            ),
         );
     }
     if p.max_joint_step_deg.is_nan() || p.max_joint_step_deg <= 0.0 {

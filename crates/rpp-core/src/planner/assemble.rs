@@ -2,6 +2,7 @@
 //! metrics (SPEC §7).
 
 use super::direction::Direction;
+use super::blend::Blended;
 use super::phase2::{Phase2Ok, Placed};
 use crate::config::{Mode, Phase2Kind, SearchKind};
 use crate::plan::{
@@ -89,6 +90,7 @@ pub(crate) fn empty_metrics(search: SearchKind) -> Metrics {
         max_velocity_ratio: None,
         max_acceleration_ratio: None,
         smoothing: None,
+        blends: None,
     }
 }
 
@@ -110,6 +112,9 @@ pub(crate) fn execution_order(
 }
 
 /// The plan from Phase 2's result along `positions` (planning order). Timings are the caller's.
+/// `blend` rounds the corners (SPEC §8.6) of the execution-order path, or returns `None` to keep
+/// the segments as they are.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn build_plan(
     problem: &Problem,
     direction: &Direction,
@@ -118,8 +123,17 @@ pub(crate) fn build_plan(
     ok: Phase2Ok,
     mut metrics: Metrics,
     learning_curve: Vec<EpisodeStats>,
+    blend: impl FnOnce(&[[f64; 3]], &[Placed], &[Vec<[f64; 6]>]) -> Option<Blended>,
 ) -> Plan {
     let (pos, placed, segments) = execution_order(direction, positions, ok);
+    let blended = blend(&pos, &placed, &segments);
+    let (segments, flags) = match &blended {
+        Some(b) => (b.segments.clone(), b.flags.clone()),
+        None => {
+            let flags = segments.iter().map(|s| vec![false; s.len()]).collect();
+            (segments, flags)
+        }
+    };
     let nodes: Vec<Node> = pos
         .iter()
         .zip(&placed)
@@ -132,9 +146,10 @@ pub(crate) fn build_plan(
     let trajectory: Vec<Sample> = segments
         .iter()
         .enumerate()
-        .flat_map(|(k, seg)| seg.iter().map(move |q| (k, q)))
+        .zip(&flags)
+        .flat_map(|((k, seg), f)| seg.iter().zip(f).map(move |(q, &on_blend)| (k, q, on_blend)))
         .enumerate()
-        .map(|(i, (k, q))| {
+        .map(|(i, (k, q, on_blend))| {
             let t_s = times.map(|t| t[i]);
             let (qd, qdd) = match (&timed, t_s) {
                 (Some(timed), Some(t)) => {
@@ -143,7 +158,14 @@ pub(crate) fn build_plan(
                 }
                 _ => (None, None),
             };
-            Sample { segment: k, joints_deg: joints_to_deg(q), t_s, velocity_deg_s: qd, acceleration_deg_s2: qdd }
+            Sample {
+                segment: k,
+                joints_deg: joints_to_deg(q),
+                t_s,
+                velocity_deg_s: qd,
+                acceleration_deg_s2: qdd,
+                blend: on_blend,
+            }
         })
         .collect();
     if let Some(t) = &timed {
@@ -154,7 +176,10 @@ pub(crate) fn build_plan(
     let rpys: Vec<[f64; 3]> = placed.iter().map(|n| n.rpy).collect();
     let qs: Vec<[f64; 6]> = placed.iter().map(|n| n.q).collect();
     let (len, range, weighted, travel, posture) = path_metrics(robot, &pos, &rpys, &qs, &all);
-    metrics.path_length_m = len;
+    // With blends the tool leaves the polyline near blended corners: the length is the straight
+    // parts plus the blend curves.
+    metrics.path_length_m = blended.as_ref().map_or(len, |b| b.path_length_m);
+    metrics.blends = blended.as_ref().map(|b| b.metrics);
     metrics.nodes = nodes.len();
     metrics.joint_range_deg = range.map(clean);
     metrics.mean_range_joints_1_3_deg = clean((range[0] + range[1] + range[2]) / 3.0);

@@ -5,13 +5,15 @@
 //!
 //! The rooms: [`validity`] (is a pose feasible, and why not), [`prune`] (§5.1), [`phase1`] (§5.2),
 //! [`phase2`] (§5.3, Algorithm 1), [`global`] (§8.1, the least-cost placement of the whole path),
-//! [`smooth`] (SPEC §8.6 shortcuts, after Phase 2), [`assemble`] (the plan document, with the
+//! [`smooth`] (SPEC §8.6 shortcuts, after Phase 2), [`blend`] (SPEC §8.6 corner blends, after
+//! the shortcuts), [`assemble`] (the plan document, with the
 //! trajectory's timing), [`check`] (`rpp check`).
 //!
 //! Determinism: every parallel map collects its results in input order and every choice is made
 //! sequentially from that ordered list, so the plan does not depend on the number of threads.
 
 mod assemble;
+mod blend;
 mod budget;
 mod check;
 mod direction;
@@ -344,8 +346,20 @@ impl<'p> Context<'p> {
                         (p, o, Some(before))
                     }
                 };
-                let mut plan =
-                    assemble::build_plan(self.problem, &self.direction, header, &positions, ok, metrics, curve);
+                let radius = self.problem.scene().planner.blend_radius_m;
+                let blend = |pos: &[[f64; 3]], placed: &[phase2::Placed], segments: &[Vec<[f64; 6]>]| {
+                    (radius > 0.0).then(|| blend::blend_corners(&self, pos, placed, segments.to_vec(), radius))
+                };
+                let mut plan = assemble::build_plan(
+                    self.problem,
+                    &self.direction,
+                    header,
+                    &positions,
+                    ok,
+                    metrics,
+                    curve,
+                    blend,
+                );
                 plan.metrics.smoothing = smoothing;
                 plan.metrics.total_time_s = t0.elapsed().as_secs_f64();
                 Outcome::Planned(plan)
