@@ -97,6 +97,8 @@ def test_blended_plans_do_not_depend_on_the_thread_count(tmp_path, robot, count,
             da, db = json.loads(a.to_json()), json.loads(b.to_json())
             assert without_times(da) == without_times(db)
             blended += da["metrics"]["blends"]["blended"]
+            # Python's view of the blend flags is the JSON's.
+            assert a.on_blend.tolist() == [s.get("blend", False) for s in da["trajectory"]]
     assert blended > 0
 
 

@@ -209,6 +209,9 @@ class Plan:
     @property
     def segments(self) -> npt.NDArray[np.int64]: ...
     @property
+    def on_blend(self) -> npt.NDArray[np.bool_]:
+        """Whether each sample lies on a corner blend (SPEC §8.6), ``(m,)`` bool."""
+    @property
     def times(self) -> _FloatArray:
         """Time of each trajectory sample, ``(m,)`` seconds (SPEC §8.6)."""
     @property

@@ -80,6 +80,14 @@ impl PyPlan {
         Array1::from_vec(s).into_pyarray(py)
     }
 
+    /// Whether each trajectory sample lies on a corner blend (SPEC §8.6, `blend_radius_m > 0`;
+    /// JSON `trajectory[k].blend`), `(m,)` bool; all false without blends.
+    #[getter]
+    fn on_blend<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        let b: Vec<bool> = self.inner.trajectory.iter().map(|s| s.blend).collect();
+        Array1::from_vec(b).into_pyarray(py)
+    }
+
     /// Time of each trajectory sample from the start, `(m,)` seconds (SPEC §8.6: time-optimal
     /// within the robot's speed limits, at rest at both ends); NaN if the plan is untimed.
     #[getter]

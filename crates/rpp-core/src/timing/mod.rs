@@ -395,6 +395,16 @@ impl Timed {
                 let (k, next) = (w[0], w[1]);
                 let seg = &part.path.segments[k.seg];
                 let h = next.t - k.t;
+                if let path::Shape::Line { dir, .. } = &seg.shape {
+                    // f' is constant and f'' = 0: |q̇| is largest at an end of the piece (ṡ is
+                    // linear in τ) and |q̈| = |f'| |s̈| is constant, so the ends decide.
+                    let v = k.v.max((k.v + k.acc * h).max(0.0));
+                    for j in 0..6 {
+                        vr = vr.max((dir[j] * v).abs() / self.max_velocity[j]);
+                        ar = ar.max((dir[j] * k.acc).abs() / self.max_acceleration[j]);
+                    }
+                    continue;
+                }
                 for f in [0.0, 0.25, 0.5, 0.75, 1.0] {
                     let tau = f * h;
                     let s = (k.s + k.v * tau + 0.5 * k.acc * tau * tau).clamp(k.s, next.s);

@@ -129,7 +129,7 @@ impl<'a> Plane<'a> {
     /// of `√(q̈maxᵢ / |f''ᵢ|)`, from `f'(s)`, `f''(s)`. Infinite on a straight segment (`f'' = 0`).
     fn alc_of(&self, d1: &Q, d2: &Q) -> f64 {
         // The minimum is taken over the squares and one square root taken at the end: √ is
-        // monotone and correctly rounded, so this is bit-identical to the minimum of the roots.
+        // monotone and correctly rounded, so this is the minimum of the roots.
         // The ratios f''ᵢ/f'ᵢ and weights q̈maxᵢ/|f'ᵢ| are computed once per joint.
         let mut r = [0.0; 6];
         let mut w = [0.0; 6];
@@ -144,6 +144,9 @@ impl<'a> Plane<'a> {
                 m2 = m2.min(self.amax[i] / d2[i].abs());
             }
         }
+        // The 15 pairs compared by cross-multiplication, `(wᵢ + wⱼ) < m² · a`, and divided only
+        // when one is smaller: the division was most of the cost of the limit curve. (Both sides
+        // are ≥ 0, so the comparison is the quotient's up to rounding of the last bit.)
         for i in 0..6 {
             if !moving[i] {
                 continue;
@@ -151,8 +154,9 @@ impl<'a> Plane<'a> {
             for j in i + 1..6 {
                 if moving[j] {
                     let a = (r[i] - r[j]).abs();
-                    if a > 0.0 {
-                        m2 = m2.min((w[i] + w[j]) / a);
+                    let num = w[i] + w[j];
+                    if a > 0.0 && num < m2 * a {
+                        m2 = m2.min(num / a);
                     }
                 }
             }
