@@ -1,8 +1,8 @@
 //! The plan document from what the planner found: header, nodes and samples in execution order,
 //! metrics (SPEC §7).
 
-use super::direction::Direction;
 use super::blend::Blended;
+use super::direction::Direction;
 use super::phase2::{Phase2Ok, Placed};
 use crate::config::{Mode, Phase2Kind, SearchKind};
 use crate::plan::{

@@ -101,7 +101,8 @@ pub(crate) fn blend_corners(
     radius: f64,
 ) -> Blended {
     let n = pos.len();
-    let dist = |a: &[f64; 3], b: &[f64; 3]| ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt();
+    let dist =
+        |a: &[f64; 3], b: &[f64; 3]| ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt();
     let lens: Vec<f64> = pos.windows(2).map(|w| dist(&w[0], &w[1])).collect();
     let poses: Vec<Isometry3<f64>> = pos.iter().zip(placed).map(|(p, n)| pose_from_xyz_rpy(*p, n.rpy)).collect();
     let mut out = Vec::with_capacity(segments.len());
@@ -191,8 +192,7 @@ fn try_corner(
     // The direction of travel turns by the corner's angle from A to B.
     let (u_in, u_out) = (p.translation.vector - a.translation.vector, b.translation.vector - p.translation.vector);
     let corner = u_in.angle(&u_out);
-    let steps =
-        (2.0 * d / params.step_m).max(turn / params.max_joint_step).max(corner / BLEND_TURN_PER_SAMPLE).ceil();
+    let steps = (2.0 * d / params.step_m).max(turn / params.max_joint_step).max(corner / BLEND_TURN_PER_SAMPLE).ceil();
     let steps = if steps.is_finite() && steps >= 1.0 { steps.min(1e5) as usize } else { 1 };
     let curve = curve_motion_from_valid(checker, params, &|u| blend_pose(&a, p, &b, u), steps, &q_a).ok()?;
     let q_b = *curve.last()?;

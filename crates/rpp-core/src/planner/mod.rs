@@ -350,16 +350,8 @@ impl<'p> Context<'p> {
                 let blend = |pos: &[[f64; 3]], placed: &[phase2::Placed], segments: &[Vec<[f64; 6]>]| {
                     (radius > 0.0).then(|| blend::blend_corners(&self, pos, placed, segments.to_vec(), radius))
                 };
-                let mut plan = assemble::build_plan(
-                    self.problem,
-                    &self.direction,
-                    header,
-                    &positions,
-                    ok,
-                    metrics,
-                    curve,
-                    blend,
-                );
+                let mut plan =
+                    assemble::build_plan(self.problem, &self.direction, header, &positions, ok, metrics, curve, blend);
                 plan.metrics.smoothing = smoothing;
                 plan.metrics.total_time_s = t0.elapsed().as_secs_f64();
                 Outcome::Planned(plan)
