@@ -35,9 +35,12 @@
 //! switching point, the solver therefore checks whether the next one's backward curve passes below
 //! it (a short integration over the gap between them) and skips it if so: backward curves never
 //! cross (§V), so the skipped curve could never be part of the profile, and the result is the same
-//! (8,300 steps on that path, bit-identical duration). `benches/timing.rs`: 1,000 samples 44 → 7.6
-//! ms, 200 samples 12.8 → 4.3 ms in one run on a shared 2-core machine. The path derivatives of
-//! the last point are memoised, the limit curves are not cached per segment.
+//! (8,300 steps on that path, bit-identical duration). `benches/timing.rs`, old and new builds
+//! alternated in one session on a shared 2-core machine: 1,000 samples 32–40 ms → 4.6–6.8 ms,
+//! 200 samples 6.5–9.1 ms → 3.0–3.8 ms. What remains is per blend (the switching-point search,
+//! with central-difference slopes of the limit curve) and per step (bounds, corrector, the
+//! five-point check). The path derivatives of the last point are memoised, the limit curves are
+//! not cached per segment.
 
 mod path;
 mod phase_plane;
