@@ -28,9 +28,19 @@
 //!
 //! **Cost.** Proportional to the number of integration steps: about `duration / time_step` on
 //! straight stretches, more on blends (where the step is shortened to bound the tangent's turn).
-//! A 200-sample smooth trajectory of 1.7 s takes about 6 ms, 1,000 samples about 30 ms
-//! (`benches/timing.rs`, a shared 2-core machine); the path derivatives of the last point are
-//! memoised, the limit curves are not cached per segment.
+//! On a dense path nearly every blend has a switching point and long stretches decelerate below
+//! the limit curve; there the paper's loop (backward from the next switching point, forward, hit
+//! again) integrates each lower backward curve over the ones before it, quadratic in the number of
+//! switching points (172,000 steps for the 1,000-sample benchmark path). Before integrating from a
+//! switching point, the solver therefore checks whether the next one's backward curve passes below
+//! it (a short integration over the gap between them) and skips it if so: backward curves never
+//! cross (§V), so the skipped curve could never be part of the profile, and the result is the same
+//! (8,300 steps on that path, bit-identical duration). `benches/timing.rs`, old and new builds
+//! alternated in one session on a shared 2-core machine: 1,000 samples 32–40 ms → 4.6–6.8 ms,
+//! 200 samples 6.5–9.1 ms → 3.0–3.8 ms. What remains is per blend (the switching-point search,
+//! with central-difference slopes of the limit curve) and per step (bounds, corrector, the
+//! five-point check). The path derivatives of the last point are memoised, the limit curves are
+//! not cached per segment.
 
 mod path;
 mod phase_plane;
@@ -388,6 +398,16 @@ impl Timed {
                 let (k, next) = (w[0], w[1]);
                 let seg = &part.path.segments[k.seg];
                 let h = next.t - k.t;
+                if let path::Shape::Line { dir, .. } = &seg.shape {
+                    // f' is constant and f'' = 0: |q̇| is largest at an end of the piece (ṡ is
+                    // linear in τ) and |q̈| = |f'| |s̈| is constant, so the ends decide.
+                    let v = k.v.max((k.v + k.acc * h).max(0.0));
+                    for j in 0..6 {
+                        vr = vr.max((dir[j] * v).abs() / self.max_velocity[j]);
+                        ar = ar.max((dir[j] * k.acc).abs() / self.max_acceleration[j]);
+                    }
+                    continue;
+                }
                 for f in [0.0, 0.25, 0.5, 0.75, 1.0] {
                     let tau = f * h;
                     let s = (k.s + k.v * tau + 0.5 * k.acc * tau * tau).clamp(k.s, next.s);
