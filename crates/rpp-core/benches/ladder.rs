@@ -69,7 +69,12 @@ fn bench(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("lazy", |b| b.iter(|| lazy_shortest_path(black_box(&g), &LazyOptions::default())));
     group.bench_function("lazy_batch1", |b| {
-        b.iter(|| lazy_shortest_path(black_box(&g), &LazyOptions { batch: 1, upper_bound: None, max_checks: None, max_costs: None }))
+        b.iter(|| {
+            lazy_shortest_path(
+                black_box(&g),
+                &LazyOptions { batch: 1, upper_bound: None, max_checks: None, max_costs: None },
+            )
+        })
     });
     group.bench_function("exhaustive", |b| b.iter(|| exhaustive_shortest_path(black_box(&g))));
     group.finish();

@@ -537,7 +537,11 @@ pub fn lazy_shortest_path<G: LadderGraph + ?Sized>(g: &G, options: &LazyOptions)
                 let e = key(k as usize, u as usize, s);
                 if s != v as usize
                     && g.cost(k as usize, u as usize, s).is_some()
-                    && !valid.contains_key(&e) && !invalid.contains(&e) && !batch.contains(&e) && !siblings.contains(&e) {
+                    && !valid.contains_key(&e)
+                    && !invalid.contains(&e)
+                    && !batch.contains(&e)
+                    && !siblings.contains(&e)
+                {
                     siblings.push(e);
                 }
             }
@@ -826,7 +830,8 @@ mod tests {
             };
             (Some(1.0), ok)
         });
-        let lazy = lazy_shortest_path(&g, &LazyOptions { batch: 1, upper_bound: None, max_checks: None, max_costs: None });
+        let lazy =
+            lazy_shortest_path(&g, &LazyOptions { batch: 1, upper_bound: None, max_checks: None, max_costs: None });
         let full = exhaustive_shortest_path(&g);
         let Err(LadderFailure::Stuck { deepest, rejections }) = lazy.result else { panic!() };
         assert_eq!(deepest, 2);
@@ -839,10 +844,16 @@ mod tests {
     fn bound_stops_before_checking_dearer_paths() {
         let g = table(&[1, 2, 1], |k, u, v| (Some(if k == 1 { 1.0 + v as f64 } else { 1.0 + u as f64 }), k == 1));
         // Cheapest path 0-0-0 costs 2 but its second edge is invalid; the next costs 4 and fails likewise.
-        let out = lazy_shortest_path(&g, &LazyOptions { batch: 1, upper_bound: Some(3.0), max_checks: None, max_costs: None });
+        let out = lazy_shortest_path(
+            &g,
+            &LazyOptions { batch: 1, upper_bound: Some(3.0), max_checks: None, max_costs: None },
+        );
         assert_eq!(out.result, Err(LadderFailure::OverBound { lower_bound: 4.0 }));
         assert_eq!(out.stats.edges_checked, 2);
-        let at = lazy_shortest_path(&g, &LazyOptions { batch: 1, upper_bound: Some(4.0), max_checks: None, max_costs: None });
+        let at = lazy_shortest_path(
+            &g,
+            &LazyOptions { batch: 1, upper_bound: Some(4.0), max_checks: None, max_costs: None },
+        );
         assert!(matches!(at.result, Err(LadderFailure::Stuck { deepest: 1, .. })));
     }
 }

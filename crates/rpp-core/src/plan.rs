@@ -409,17 +409,19 @@ pub struct Phase1Metrics {
 /// Global Phase 2's figures (SPEC §8.1, §8.8).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Phase2Metrics {
-    /// Vertices, (orientation, Θ) pairs, of the graph of the last Phase-1 path (all layers).
+    /// Vertices, (orientation, Θ) pairs, of the graph of the last Phase-1 path (all layers); 0 when
+    /// that graph was too large to search (more than `MAX_GRAPH_PAIRS` edges) and greedy placed it.
     pub vertices: usize,
     /// Edge checks the lazy searches asked for, summed over alternations (an edge answered from
     /// the motion cache counts too).
     pub edges_checked: usize,
     /// Distinct motions (§5.4) computed over the whole plan: the expensive part of the checks.
     pub motions: usize,
-    /// Searches that exceeded their check budget, so that Phase 1's path was placed by greedy Phase 2.
+    /// Phase-1 paths placed by greedy Phase 2 instead: the search exceeded its budget, or the graph
+    /// its size limit.
     pub greedy_fallbacks: usize,
-    /// Cost of the placement found: Σ eq. 11 plus `posture_weight_deg · M` per node, degrees;
-    /// `null` when the plan failed.
+    /// Cost of the placement of the last path (the search's, or greedy's after a fallback): Σ eq. 11
+    /// plus `posture_weight_deg · M` per node, degrees; `null` when the plan failed.
     pub cost: Option<f64>,
 }
 

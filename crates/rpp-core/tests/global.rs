@@ -224,3 +224,22 @@ fn scene_keys_parse_and_bad_values_name_the_key() {
     let e = Problem::new(s).err().expect("too fine for global");
     assert!(e.to_string().contains("posture_step_deg") && e.to_string().contains("greedy"), "{e}");
 }
+
+/// A graph over the size limit is not searched: greedy places the path, the metrics say so, and the
+/// nodes are greedy's. The UR5's ±360° joints give every IK solution up to 64 2π-equivalents.
+#[test]
+fn a_graph_over_the_size_limit_is_placed_by_greedy() {
+    let global = Problem::new(bundled("ur5_pedestal")).unwrap();
+    assert_eq!(global.scene().planner.phase2, Phase2Kind::Global);
+    let g = json_without_times(&plan(&global).unwrap());
+    let p2 = &g["metrics"]["phase2"];
+    assert_eq!(p2["vertices"], 0, "{p2}");
+    assert!(p2["greedy_fallbacks"].as_u64().unwrap() >= 1, "{p2}");
+    let eq11 = g["metrics"]["weighted_joint_motion_deg"].as_f64().unwrap();
+    assert!(p2["cost"].as_f64().unwrap() >= eq11 - 1e-6, "{p2}");
+    let mut s = bundled("ur5_pedestal");
+    s.planner.phase2 = Phase2Kind::Greedy;
+    let greedy = json_without_times(&plan(&Problem::new(s).unwrap()).unwrap());
+    assert_eq!(g["nodes"], greedy["nodes"]);
+    assert_eq!(g["trajectory"], greedy["trajectory"]);
+}

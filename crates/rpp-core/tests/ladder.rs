@@ -195,7 +195,8 @@ fn lazy_equals_exhaustive_and_brute_force_on_600_random_graphs() {
         let mut lazy_rejections = Vec::new();
         for batch in [1, 4, 64] {
             g.reset();
-            let lazy = lazy_shortest_path(&g, &LazyOptions { batch, upper_bound: None, max_checks: None, max_costs: None });
+            let lazy =
+                lazy_shortest_path(&g, &LazyOptions { batch, upper_bound: None, max_checks: None, max_costs: None });
             assert_same(seed, &lazy, &full);
             if let Err(LadderFailure::Stuck { rejections, .. }) = lazy.result {
                 lazy_rejections.push(rejections.values().sum::<usize>());
@@ -241,7 +242,8 @@ fn all_valid_graphs_check_one_edge_per_layer() {
         let full = exhaustive_shortest_path(&g);
         for batch in [1, 3, 100] {
             g.reset();
-            let lazy = lazy_shortest_path(&g, &LazyOptions { batch, upper_bound: None, max_checks: None, max_costs: None });
+            let lazy =
+                lazy_shortest_path(&g, &LazyOptions { batch, upper_bound: None, max_checks: None, max_costs: None });
             assert_same(seed, &lazy, &full);
             if lazy.result.is_ok() {
                 assert_eq!(lazy.stats.edges_checked, g.sizes.len() - 1, "seed {seed}");
@@ -275,7 +277,10 @@ fn never_checks_an_edge_the_result_does_not_need() {
         let bound = best.cost - 1.0;
         g.limit.as_mut().unwrap().0 = bound;
         g.reset();
-        let out = lazy_shortest_path(&g, &LazyOptions { batch: 1, upper_bound: Some(bound), max_checks: None, max_costs: None });
+        let out = lazy_shortest_path(
+            &g,
+            &LazyOptions { batch: 1, upper_bound: Some(bound), max_checks: None, max_costs: None },
+        );
         match out.result {
             Err(LadderFailure::OverBound { lower_bound }) => {
                 assert!(lower_bound > bound && lower_bound <= best.cost, "seed {seed}")
@@ -296,7 +301,10 @@ fn bound_at_the_optimum_still_finds_it() {
             Ok(p) => p.cost,
             _ => 1.0,
         };
-        let out = lazy_shortest_path(&g, &LazyOptions { batch: 2, upper_bound: Some(bound), max_checks: None, max_costs: None });
+        let out = lazy_shortest_path(
+            &g,
+            &LazyOptions { batch: 2, upper_bound: Some(bound), max_checks: None, max_costs: None },
+        );
         match (&out.result, &full.result) {
             (Ok(_), Ok(_)) => assert_same(seed, &out, &full),
             // No valid path: either proven (same deepest layer) or cut short by the bound.
@@ -432,7 +440,8 @@ fn the_cost_budget_stops_a_search_that_repairs_too_much_and_only_that() {
         }
         // Budget = what the search needed: the same outcome and work.
         g.reset();
-        let enough = lazy_shortest_path(&g, &LazyOptions { max_costs: Some(free.stats.costs), ..LazyOptions::default() });
+        let enough =
+            lazy_shortest_path(&g, &LazyOptions { max_costs: Some(free.stats.costs), ..LazyOptions::default() });
         assert_eq!(enough, free, "seed {seed}");
         g.reset();
         let tight = lazy_shortest_path(&g, &LazyOptions { max_costs: Some(initial), ..LazyOptions::default() });

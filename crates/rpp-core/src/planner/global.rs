@@ -80,6 +80,13 @@ pub(crate) const MAX_LABELLINGS: u64 = 12;
 /// generated scenes in docs/METHOD.md.
 pub(crate) const MAX_RESCUES: usize = 1;
 
+/// The largest graph one search takes on, in edges (`Σ n_{k-1}·n_k`, the edge costs of one
+/// labelling, about 0.05 s at this size on one core): beyond it the path is placed by greedy and
+/// `metrics.phase2.greedy_fallbacks` counts it. The paper's scenes stay well inside (exp3: 3.5·10⁷);
+/// a UR5, whose ±360° joints give every IK solution up to 64 2π-equivalents, has layers of ~50,000
+/// vertices, so 2.5·10⁹ edges per pair of nodes.
+pub(crate) const MAX_GRAPH_PAIRS: u64 = 50_000_000;
+
 /// [`LazyOptions`] of the planner's searches: the batch and the budgets (`None`: unbounded).
 fn budgeted(layers: &[Arc<NodeLayer>], budget: Option<(usize, u64)>) -> LazyOptions {
     let pairs: u64 = layers.windows(2).map(|w| (w[0].q.len() * w[1].q.len()) as u64).sum();
@@ -519,23 +526,28 @@ impl<'p> Context<'p> {
         states: &'a [usize],
         positions: &'a [[f64; 3]],
         first_configs: &[[f64; 6]],
-    ) -> PathGraph<'a, 'p> {
+        max_pairs: Option<u64>,
+    ) -> Option<PathGraph<'a, 'p>> {
         let orientations = self.orientations.as_ref().expect("global Phase 2 has its orientations");
-        let mut layers =
-            vec![Arc::new(NodeLayer::new(vec![0; first_configs.len()], first_configs.to_vec()))];
-        layers.extend((1..states.len()).map(|k| {
+        let mut layers = vec![Arc::new(NodeLayer::new(vec![0; first_configs.len()], first_configs.to_vec()))];
+        let mut pairs = 0u64;
+        for k in 1..states.len() {
             let layer = self.node_layer(states[k], positions[k]);
             self.reporter.advance(super::Stage::Phase2, 1);
-            layer
-        }));
-        PathGraph {
+            pairs = pairs.saturating_add((layers[k - 1].q.len() * layer.q.len()) as u64);
+            if max_pairs.is_some_and(|max| pairs > max) {
+                return None;
+            }
+            layers.push(layer);
+        }
+        Some(PathGraph {
             ctx: self,
             orientations,
             states,
             positions,
             layers,
             weight: self.problem.scene().planner.posture_weight_deg.to_radians(),
-        }
+        })
     }
 
     /// Lazy (within `max_checks`) or exhaustive search of one path's graph: the cost (radians) or
@@ -548,7 +560,10 @@ impl<'p> Context<'p> {
         exhaustive: bool,
         max_checks: Option<usize>,
     ) -> (std::result::Result<f64, Option<usize>>, usize, usize) {
-        let graph = self.path_graph(states, positions, first_configs);
+        let limit = max_checks.map(|_| MAX_GRAPH_PAIRS);
+        let Some(graph) = self.path_graph(states, positions, first_configs, limit) else {
+            return (Err(None), 0, 0);
+        };
         let out = if exhaustive {
             crate::ladder::exhaustive_shortest_path(&graph)
         } else {
@@ -589,14 +604,20 @@ impl<'p> Context<'p> {
         // Greedy first (milliseconds): its plan is what a search out of budget returns, and where it
         // fails only the first MAX_RESCUES paths are searched.
         let greedy = self.place_greedy(states, positions, first_configs);
-        if greedy.is_err() {
-            let mut rescues = self.global.rescues.lock().expect("counter");
-            if *rescues >= MAX_RESCUES {
-                return greedy;
-            }
-            *rescues += 1;
+        if greedy.is_err() && *self.global.rescues.lock().expect("counter") >= MAX_RESCUES {
+            return greedy;
         }
-        let graph = self.path_graph(states, positions, first_configs);
+        let Some(graph) = self.path_graph(states, positions, first_configs, Some(MAX_GRAPH_PAIRS)) else {
+            // Too large to search within the budget (e.g. a UR5's ±360° joints: every IK solution
+            // has up to 64 2π-equivalents): greedy's placement stands.
+            *self.global.fallbacks.lock().expect("counter") += 1;
+            let cost = greedy.as_ref().ok().map(|g| self.placement_cost(&g.nodes));
+            *self.global.last.lock().expect("last search") = Some(LastSearch { vertices: 0, cost });
+            return greedy;
+        };
+        if greedy.is_err() {
+            *self.global.rescues.lock().expect("counter") += 1;
+        }
         let out = lazy_shortest_path(&graph, &budgeted(&graph.layers, Some((MAX_CHECKS, MAX_LABELLINGS))));
         *self.global.edges_checked.lock().expect("counter") += out.stats.edges_checked;
         let cost = out.result.as_ref().ok().map(|p| p.cost);
@@ -634,6 +655,9 @@ impl<'p> Context<'p> {
             }
             Err(LadderFailure::CheckBudget { .. }) => {
                 *self.global.fallbacks.lock().expect("counter") += 1;
+                let cost = greedy.as_ref().ok().map(|g| self.placement_cost(&g.nodes));
+                *self.global.last.lock().expect("last search") =
+                    Some(LastSearch { vertices: out.stats.vertices, cost });
                 greedy
             }
             Err(LadderFailure::OverBound { .. }) => unreachable!("the search runs without a bound"),
