@@ -664,3 +664,38 @@ impl<'p> Context<'p> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The vector row, the scalar row and `Robot::weighted_distance` + posture agree bit for bit,
+    /// on rows of every length around the lane width (the remainder path included).
+    #[test]
+    fn cost_rows_equal_the_scalar_sum_bit_for_bit() {
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 * 12.0 - 6.0
+        };
+        let w = [1.0, 1.2, 1.2, 0.6, 0.2, 0.1];
+        for n in 0..23 {
+            let q: Vec<[f64; 6]> = (0..n).map(|_| std::array::from_fn(|_| next())).collect();
+            let orientation: Vec<u16> = (0..n).map(|v| (v / 3) as u16).collect();
+            let layer = NodeLayer::new(orientation, q.clone());
+            let posture: Vec<f64> = layer.groups.iter().map(|_| next().abs()).collect();
+            let qv: [f64; 6] = std::array::from_fn(|_| next());
+            let (mut fast, mut slow) = (vec![0.0; n], vec![0.0; n]);
+            cost_row(&w, &qv, &layer.cols, &layer.group_of, &posture, &mut fast);
+            cost_row_portable(&w, &qv, &layer.cols, &layer.group_of, &posture, &mut slow, 0);
+            for u in 0..n {
+                let reference: f64 = (0..6).map(|i| w[i] * (qv[i] - q[u][i]).abs()).sum::<f64>()
+                    + posture[layer.group_of[u] as usize];
+                assert_eq!(fast[u].to_bits(), reference.to_bits(), "n {n} u {u}");
+                assert_eq!(slow[u].to_bits(), reference.to_bits(), "n {n} u {u}");
+            }
+        }
+    }
+}
