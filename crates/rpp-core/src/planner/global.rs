@@ -88,8 +88,7 @@ pub(crate) const MAX_RESCUES: usize = 1;
 pub(crate) const MAX_GRAPH_PAIRS: u64 = 50_000_000;
 
 /// [`LazyOptions`] of the planner's searches: the batch and the budgets (`None`: unbounded).
-fn budgeted(layers: &[Arc<NodeLayer>], budget: Option<(usize, u64)>) -> LazyOptions {
-    let pairs: u64 = layers.windows(2).map(|w| (w[0].q.len() * w[1].q.len()) as u64).sum();
+fn budgeted(pairs: u64, budget: Option<(usize, u64)>) -> LazyOptions {
     LazyOptions {
         batch: BATCH,
         upper_bound: None,
@@ -288,6 +287,8 @@ struct PathGraph<'a, 'p> {
     positions: &'a [[f64; 3]],
     /// `poses[k][o]` is computed on demand from the state's point and the orientation.
     layers: Vec<Arc<NodeLayer>>,
+    /// `Σ n_{k-1}·n_k`: the edges, i.e. the edge costs of one labelling.
+    pairs: u64,
     /// `posture_weight_deg` in radians of eq. 11 per increment.
     weight: f64,
 }
@@ -542,6 +543,7 @@ impl<'p> Context<'p> {
         }
         Some(PathGraph {
             ctx: self,
+            pairs,
             orientations,
             states,
             positions,
@@ -567,7 +569,7 @@ impl<'p> Context<'p> {
         let out = if exhaustive {
             crate::ladder::exhaustive_shortest_path(&graph)
         } else {
-            lazy_shortest_path(&graph, &budgeted(&graph.layers, max_checks.map(|m| (m, MAX_LABELLINGS))))
+            lazy_shortest_path(&graph, &budgeted(graph.pairs, max_checks.map(|m| (m, MAX_LABELLINGS))))
         };
         let r = match out.result {
             Ok(p) => Ok(p.cost),
@@ -592,6 +594,19 @@ impl<'p> Context<'p> {
             .sum()
     }
 
+    /// Greedy's result standing for a path the search did not answer (`vertices` of its graph, 0
+    /// when none was built): counted as a fallback, its placement cost reported as the last search's.
+    fn fall_back(
+        &self,
+        greedy: std::result::Result<Phase2Ok, Phase2Fail>,
+        vertices: usize,
+    ) -> std::result::Result<Phase2Ok, Phase2Fail> {
+        *self.global.fallbacks.lock().expect("counter") += 1;
+        let cost = greedy.as_ref().ok().map(|g| self.placement_cost(&g.nodes));
+        *self.global.last.lock().expect("last search") = Some(LastSearch { vertices, cost });
+        greedy
+    }
+
     /// Global Phase 2 along `states` (planning order) from the first configurations (ordered as the
     /// direction tries them).
     pub(crate) fn global(
@@ -610,15 +625,12 @@ impl<'p> Context<'p> {
         let Some(graph) = self.path_graph(states, positions, first_configs, Some(MAX_GRAPH_PAIRS)) else {
             // Too large to search within the budget (e.g. a UR5's ±360° joints: every IK solution
             // has up to 64 2π-equivalents): greedy's placement stands.
-            *self.global.fallbacks.lock().expect("counter") += 1;
-            let cost = greedy.as_ref().ok().map(|g| self.placement_cost(&g.nodes));
-            *self.global.last.lock().expect("last search") = Some(LastSearch { vertices: 0, cost });
-            return greedy;
+            return self.fall_back(greedy, 0);
         };
         if greedy.is_err() {
             *self.global.rescues.lock().expect("counter") += 1;
         }
-        let out = lazy_shortest_path(&graph, &budgeted(&graph.layers, Some((MAX_CHECKS, MAX_LABELLINGS))));
+        let out = lazy_shortest_path(&graph, &budgeted(graph.pairs, Some((MAX_CHECKS, MAX_LABELLINGS))));
         *self.global.edges_checked.lock().expect("counter") += out.stats.edges_checked;
         let cost = out.result.as_ref().ok().map(|p| p.cost);
         *self.global.last.lock().expect("last search") = Some(LastSearch { vertices: out.stats.vertices, cost });
@@ -653,13 +665,7 @@ impl<'p> Context<'p> {
                 }
                 Err(Phase2Fail { depth: deepest + 1, reasons })
             }
-            Err(LadderFailure::CheckBudget { .. }) => {
-                *self.global.fallbacks.lock().expect("counter") += 1;
-                let cost = greedy.as_ref().ok().map(|g| self.placement_cost(&g.nodes));
-                *self.global.last.lock().expect("last search") =
-                    Some(LastSearch { vertices: out.stats.vertices, cost });
-                greedy
-            }
+            Err(LadderFailure::CheckBudget { .. }) => self.fall_back(greedy, out.stats.vertices),
             Err(LadderFailure::OverBound { .. }) => unreachable!("the search runs without a bound"),
         }
     }
@@ -691,8 +697,8 @@ mod tests {
             cost_row(&w, &qv, &layer.cols, &layer.group_of, &posture, &mut fast);
             cost_row_portable(&w, &qv, &layer.cols, &layer.group_of, &posture, &mut slow, 0);
             for u in 0..n {
-                let reference: f64 = (0..6).map(|i| w[i] * (qv[i] - q[u][i]).abs()).sum::<f64>()
-                    + posture[layer.group_of[u] as usize];
+                let reference: f64 =
+                    (0..6).map(|i| w[i] * (qv[i] - q[u][i]).abs()).sum::<f64>() + posture[layer.group_of[u] as usize];
                 assert_eq!(fast[u].to_bits(), reference.to_bits(), "n {n} u {u}");
                 assert_eq!(slow[u].to_bits(), reference.to_bits(), "n {n} u {u}");
             }
