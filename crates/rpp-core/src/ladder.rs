@@ -262,6 +262,7 @@ fn edge_cost<G: LadderGraph + ?Sized>(g: &G, layer: usize, from: usize, to: usiz
 /// into `row`), then one scan by ascending `from`: a strict `<` keeps the lowest `from` of a tie.
 /// Unreachable `from` (`+∞`) and missing edges (`+∞`) never improve a label.
 #[inline]
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // `!(c >= 0.0)` is true for NaN too, on purpose
 fn relax<G: LadderGraph + ?Sized>(
     g: &G,
     layer: usize,
@@ -316,6 +317,7 @@ unsafe fn least_sum_avx2(prev: &[f64], row: &[f64]) -> (f64, usize, bool) {
 }
 
 #[inline(always)]
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // `!(c >= 0.0)` is true for NaN too, on purpose
 fn least_sum_portable(prev: &[f64], row: &[f64]) -> (f64, usize, bool) {
     const LANES: usize = 4;
     let n = prev.len().min(row.len());

@@ -129,7 +129,7 @@ pub const MAX_HALVINGS: u32 = 6;
 pub const HALF_TURN_TOL: f64 = 1e-12;
 
 /// Upper bound on the intervals of one motion, so that a degenerate `step_m` (0, NaN) cannot hang.
-const MAX_INTERVALS: usize = 100_000;
+pub(crate) const MAX_INTERVALS: usize = 100_000;
 
 /// Limits, then `|det J| > ε`, then collision, at one configuration.
 ///
@@ -405,7 +405,6 @@ impl Bounds {
     }
 }
 
-/// Whether any value of a profile shows contact (or NaN).
 /// Motion of the tool along a curve of poses, `pose_at(u)` for `u` in [0, 1] (a corner blend,
 /// SPEC §8.6), from configuration `q_from` at `pose_at(0)`, which the caller has already passed
 /// through [`check_configuration`] (the last sample of a valid motion). Checked exactly as
@@ -427,7 +426,7 @@ pub fn curve_motion_from_valid(
     for i in 1..=n {
         let s0 = (i - 1) as f64 / n as f64;
         let s1 = if i == n { 1.0 } else { i as f64 / n as f64 };
-        walk.interval(s0, s1, 0)?;
+        walk.interval(s0, s1, 0, None)?;
     }
     let out = walk.out;
     if params.motion_check == MotionCheck::Certified {
@@ -446,17 +445,19 @@ struct CurveWalk<'a> {
 }
 
 impl CurveWalk<'_> {
-    /// As [`Tracker::interval`]: from the sample at `u0` (the last one) to `u1`, halving on jumps.
-    fn interval(&mut self, u0: f64, u1: f64, halvings: u32) -> Result<(), Rejection> {
+    /// As [`Tracker::interval`]: from the sample at `u0` (the last one) to `u1`, halving on jumps,
+    /// the right half reusing the IK solutions at `u1` (`known`).
+    fn interval(&mut self, u0: f64, u1: f64, halvings: u32, known: Option<IkSolutions>) -> Result<(), Rejection> {
         let prev = *self.out.last().expect("the first sample is q_from");
-        let q = continue_branch(self.checker, &(self.pose_at)(u1), &prev).ok_or(Rejection::NoIk)?;
+        let sols = known.unwrap_or_else(|| self.checker.robot().ik_raw(&(self.pose_at)(u1)));
+        let q = nearest_branch(&sols, &prev).ok_or(Rejection::NoIk)?;
         if max_step(&prev, &q) > self.params.max_joint_step {
             if halvings >= MAX_HALVINGS {
                 return Err(Rejection::Jump);
             }
             let mid = 0.5 * (u0 + u1);
-            self.interval(u0, mid, halvings + 1)?;
-            return self.interval(mid, u1, halvings + 1);
+            self.interval(u0, mid, halvings + 1, None)?;
+            return self.interval(mid, u1, halvings + 1, Some(sols));
         }
         check_configuration(self.checker, &q, self.params.singularity_eps)?;
         self.out.push(q);
@@ -464,6 +465,7 @@ impl CurveWalk<'_> {
     }
 }
 
+/// Whether any value of a profile shows contact (or NaN).
 fn touches(p: &ClearanceProfile) -> bool {
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
     let bad = |v: &f64| !(*v > 0.0);

@@ -123,7 +123,7 @@ impl RobotInfo {
             collision_model,
             safety_factor,
             singularity_eps,
-            base: (*robot.base() != nalgebra::Isometry3::identity()).then(|| FrameInfo::new(robot.base())),
+            base: (!robot.base_is_identity()).then(|| FrameInfo::new(robot.base())),
             tool: (*robot.tool() != nalgebra::Isometry3::identity()).then(|| FrameInfo::new(robot.tool())),
             tool_radius: (robot.tool_radius() > 0.0).then_some(robot.tool_radius()),
             tool_capsules: (!robot.tool_capsules().is_empty()).then(|| robot.tool_capsules().to_vec()),

@@ -737,13 +737,12 @@ fn raw_robot(src: &str, rr: RawRobot) -> Result<Robot> {
         }
     }
     let mut velocity = urdf_velocity;
+    // Both checked (finite, positive, in range) by the loop above.
     if let Some(v) = rr.max_velocity_deg_s {
-        finite_all(src, "robot.max_velocity_deg_s", &v)?;
         velocity = v.map(|x| Some(x.to_radians()));
     }
     let mut acceleration = [None; 6];
     if let Some(a) = rr.max_acceleration_deg_s2 {
-        finite_all(src, "robot.max_acceleration_deg_s2", &a)?;
         acceleration = a.map(|x| Some(x.to_radians()));
     }
     if velocity.iter().chain(&acceleration).any(Option::is_some) {

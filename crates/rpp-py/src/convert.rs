@@ -154,6 +154,11 @@ pub fn pose_rows(t: &Isometry3<f64>) -> [f64; 16] {
     std::array::from_fn(|k| h[(k / 4, k % 4)])
 }
 
+/// `(4, 4)` array of one pose.
+pub fn pose_array(t: &Isometry3<f64>) -> Array2<f64> {
+    Array2::from_shape_vec((4, 4), pose_rows(t).to_vec()).expect("4x4")
+}
+
 /// `(N, 4, 4)` array of poses.
 pub fn poses_array(ts: &[Isometry3<f64>]) -> Array3<f64> {
     let flat: Vec<f64> = ts.iter().flat_map(pose_rows).collect();

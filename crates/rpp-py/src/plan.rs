@@ -209,10 +209,7 @@ pub fn plan(py: Python<'_>, scene: &PyScene, progress: Option<Py<PyAny>>, thread
         }
     }
     // The core's work estimate; above the hard budget `plan_with` refuses (a SceneError) below.
-    for w in work_budget(s).unwrap_or_default() {
-        let text = std::ffi::CString::new(w.message).unwrap_or_default();
-        PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &text, 1)?;
-    }
+    warn_work_budget(py, s)?;
     let cancel = AtomicBool::new(false);
     // The first Python exception (from `progress` or a signal handler); it cancels the plan.
     let raised: Mutex<Option<PyErr>> = Mutex::new(None);
@@ -291,9 +288,9 @@ pub fn check<'py>(py: Python<'py>, scene: &PyScene) -> PyResult<Bound<'py, PyDic
         d.set_item("within_limits", r.within_limits)?;
         d.set_item("non_singular", r.non_singular)?;
         d.set_item("collision_free", r.collision_free)?;
-        if !r.on_lattice {
+        if let Some(anchor) = r.off_lattice_anchor() {
             // SPEC §8.2: the first anchor of an off-lattice end (None: no anchor).
-            d.set_item("anchor", r.anchor.map(|a| a.to_vec()))?;
+            d.set_item("anchor", anchor.map(|a| a.to_vec()))?;
         }
         Ok(d)
     };
@@ -321,10 +318,7 @@ pub fn plan_many(py: Python<'_>, scenes: Vec<PyRef<'_, PyScene>>, threads: Optio
     let problems: Vec<rpp_core::Problem> = scenes.iter().map(|s| s.inner.clone()).collect();
     // As `plan`: a warning per scene above the soft budget; above the hard one the core refuses.
     for p in &problems {
-        for w in work_budget(p).unwrap_or_default() {
-            let text = std::ffi::CString::new(w.message).unwrap_or_default();
-            PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &text, 1)?;
-        }
+        warn_work_budget(py, p)?;
     }
     let outcomes = py.detach(|| guard(|| core_plan_many(&problems, threads, None)))?;
     outcomes
@@ -350,4 +344,14 @@ pub fn generate(
 ) -> PyResult<Vec<PyScene>> {
     let scenes = py.detach(|| guard(|| rpp_core::generate::generate(robot, count, seed, threads)))?;
     Ok(scenes.into_iter().map(|g| PyScene { inner: g.problem }).collect())
+}
+
+/// The core's soft work-budget warnings as Python `UserWarning`s (above the hard budget the core
+/// refuses the plan itself).
+fn warn_work_budget(py: Python<'_>, p: &rpp_core::Problem) -> PyResult<()> {
+    for w in work_budget(p).unwrap_or_default() {
+        let text = std::ffi::CString::new(w.message).unwrap_or_default();
+        PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &text, 1)?;
+    }
+    Ok(())
 }

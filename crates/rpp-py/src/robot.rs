@@ -2,7 +2,7 @@
 
 use crate::batch::{par_rows2, row_major};
 use crate::convert::{
-    config_deg, configs_array_deg, map_configs_deg, pose_from_rows, pose_rows, poses, poses_array, ArrayIn,
+    config_deg, configs_array_deg, map_configs_deg, pose_array, pose_from_rows, pose_rows, poses, poses_array, ArrayIn,
 };
 use crate::errors::{guard, IntoPyResult};
 use numpy::ndarray::{Array1, Array2, Array3, Axis};
@@ -114,15 +114,13 @@ impl PyRobot {
     /// World pose of frame 0, `(4, 4)` (SPEC §8.4 `base`; the identity unless mounted).
     #[getter]
     fn base<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let rows = pose_rows(self.inner.base());
-        Array2::from_shape_vec((4, 4), rows.to_vec()).expect("4x4").into_pyarray(py)
+        pose_array(self.inner.base()).into_pyarray(py)
     }
 
     /// Flange (frame 6) → tool centre point, `(4, 4)` (SPEC §8.4 `tool`).
     #[getter]
     fn tool<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let rows = pose_rows(self.inner.tool());
-        Array2::from_shape_vec((4, 4), rows.to_vec()).expect("4x4").into_pyarray(py)
+        pose_array(self.inner.tool()).into_pyarray(py)
     }
 
     /// Name of the arm.

@@ -28,9 +28,7 @@ pub fn run(a: BatchArgs) -> CliResult<ExitCode> {
         .map(|p| {
             let problem = Problem::from_toml_file(p).and_then(|pr| pr.with_overrides(&overrides)).and_then(|pr| {
                 // The core's work estimate: a scene above the hard budget does not load.
-                for w in rpp_core::planner::work_budget(&pr)? {
-                    err_out(&format!("warning: {}\n", w.message));
-                }
+                super::warn_work_budget(&pr)?;
                 Ok(pr)
             });
             (p.display().to_string(), problem)

@@ -63,7 +63,7 @@ impl From<&Reachability> for ReachDoc {
             within_limits: r.within_limits,
             non_singular: r.non_singular,
             collision_free: r.collision_free,
-            anchor: (!r.on_lattice).then_some(r.anchor),
+            anchor: r.off_lattice_anchor(),
         }
     }
 }

@@ -71,3 +71,12 @@ mod tests {
         assert_eq!(num(2.0, 0), "2");
     }
 }
+
+/// The core's work estimate of `problem`: an error above the hard budget, a warning on stderr for
+/// each soft one.
+pub fn warn_work_budget(problem: &rpp_core::Problem) -> rpp_core::Result<()> {
+    for w in rpp_core::planner::work_budget(problem)? {
+        crate::err_out(&format!("warning: {}\n", w.message));
+    }
+    Ok(())
+}

@@ -6,7 +6,7 @@ use crate::{err_out, out, CliError, CliResult};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rpp_core::config::Mode;
 use rpp_core::plan::{Outcome, Plan};
-use rpp_core::planner::{plan_with, work_budget, PlanOptions, PlanProgress, Stage};
+use rpp_core::planner::{plan_with, PlanOptions, PlanProgress, Stage};
 use rpp_core::Problem;
 use std::io::IsTerminal;
 use std::path::Path;
@@ -25,9 +25,7 @@ pub fn run(a: PlanArgs) -> CliResult<ExitCode> {
     }
     let problem = Problem::from_toml_file(&a.scene)?.with_overrides(&a.run.overrides()?)?;
     // The core's work estimate: refused above the hard budget, a warning above the soft one.
-    for w in work_budget(&problem)? {
-        err_out(&format!("warning: {}\n", w.message));
-    }
+    super::warn_work_budget(&problem)?;
     let show_progress = !a.quiet && std::io::stderr().is_terminal();
     match run_planner(&problem, a.run.threads(), show_progress)? {
         Outcome::Planned(plan) => {

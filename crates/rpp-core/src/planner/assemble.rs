@@ -126,12 +126,12 @@ pub(crate) fn build_plan(
     blend: impl FnOnce(&[[f64; 3]], &[Placed], &[Vec<[f64; 6]>]) -> Option<Blended>,
 ) -> Plan {
     let (pos, placed, segments) = execution_order(direction, positions, ok);
-    let blended = blend(&pos, &placed, &segments);
-    let (segments, flags) = match &blended {
-        Some(b) => (b.segments.clone(), b.flags.clone()),
+    // The blended samples are moved out; only their length and counts are read afterwards.
+    let (segments, flags, blended) = match blend(&pos, &placed, &segments) {
+        Some(b) => (b.segments, b.flags, Some((b.path_length_m, b.metrics))),
         None => {
             let flags = segments.iter().map(|s| vec![false; s.len()]).collect();
-            (segments, flags)
+            (segments, flags, None)
         }
     };
     let nodes: Vec<Node> = pos
@@ -178,8 +178,8 @@ pub(crate) fn build_plan(
     let (len, range, weighted, travel, posture) = path_metrics(robot, &pos, &rpys, &qs, &all);
     // With blends the tool leaves the polyline near blended corners: the length is the straight
     // parts plus the blend curves.
-    metrics.path_length_m = blended.as_ref().map_or(len, |b| b.path_length_m);
-    metrics.blends = blended.as_ref().map(|b| b.metrics);
+    metrics.path_length_m = blended.map_or(len, |b| b.0);
+    metrics.blends = blended.map(|b| b.1);
     metrics.nodes = nodes.len();
     metrics.joint_range_deg = range.map(clean);
     metrics.mean_range_joints_1_3_deg = clean((range[0] + range[1] + range[2]) / 3.0);

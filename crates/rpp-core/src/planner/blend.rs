@@ -80,6 +80,8 @@ struct After {
     pose: Isometry3<f64>,
     q: [f64; 6],
     rest: Vec<[f64; 6]>,
+    /// The blend's distance `d` from its corner along this segment, metres.
+    d: f64,
 }
 
 /// What an accepted blend adds: the straight part up to A, the blend (without its first sample,
@@ -123,7 +125,7 @@ pub(crate) fn blend_corners(
         } else {
             None
         };
-        let start_len = after.as_ref().map_or(0.0, |_| radius.min(0.5 * lens[k.saturating_sub(1)]).min(0.5 * lens[k]));
+        let start_len = after.as_ref().map_or(0.0, |a| a.d);
         match accepted {
             Some(acc) => {
                 // After a blend the straight part repeats the blend's end as its first sample.
@@ -132,8 +134,7 @@ pub(crate) fn blend_corners(
                 let mut f = vec![false; samples.len()];
                 samples.extend_from_slice(&acc.curve);
                 f.resize(samples.len(), true);
-                let d = radius.min(0.5 * lens[k]).min(0.5 * lens[k + 1]);
-                length += (lens[k] - start_len - d).max(0.0) + acc.length_m;
+                length += (lens[k] - start_len - acc.after.d).max(0.0) + acc.length_m;
                 out.push(samples);
                 flags.push(f);
                 after = Some(acc.after);
@@ -205,7 +206,7 @@ fn try_corner(
     // Bit for bit the node's configuration, so nodes and samples agree exactly.
     *end = target;
     let length_m = curve_length(&a, p, &b);
-    Some(Accepted { straight, curve: curve[1..].to_vec(), after: After { pose: b, q: q_b, rest }, length_m })
+    Some(Accepted { straight, curve: curve[1..].to_vec(), after: After { pose: b, q: q_b, rest, d }, length_m })
 }
 
 /// Length of the blend's tool path, metres (chord sum, [`LENGTH_CHORDS`] chords).

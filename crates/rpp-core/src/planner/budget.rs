@@ -28,7 +28,7 @@ pub const HARD_WORK_UNITS: f64 = 2e9;
 /// Work units of one motion sample, against 1 for one configuration test of the posture grid.
 pub const UNITS_PER_MOTION_SAMPLE: f64 = 3.0;
 /// Intervals of one motion at most (`motion`'s own cap).
-const MAX_MOTION_SAMPLES: f64 = 100_000.0;
+const MAX_MOTION_SAMPLES: f64 = crate::motion::MAX_INTERVALS as f64;
 
 /// The estimate of [`estimate_work`].
 #[derive(Clone, Debug, PartialEq)]

@@ -39,6 +39,14 @@ pub struct Reachability {
     pub anchor: Option<[f64; 3]>,
 }
 
+impl Reachability {
+    /// What a report shows of the anchor (SPEC §8.2): `None` on the lattice (the end is its own
+    /// anchor), else the anchor or `Some(None)` when there is none.
+    pub fn off_lattice_anchor(&self) -> Option<Option<[f64; 3]>> {
+        (!self.on_lattice).then_some(self.anchor)
+    }
+}
+
 /// What `rpp check` reports: the scene is valid, and how hard it looks.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneReport {

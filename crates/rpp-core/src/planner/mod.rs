@@ -306,7 +306,7 @@ impl<'p> Context<'p> {
 
     /// Whether the caller asked the plan to stop.
     fn cancelled(&self) -> bool {
-        self.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+        self.reporter.cancelled()
     }
 
     /// The orientations an accumulated RPY can take: `reference + (ix, iy, iz) · 180°/n`, aliases removed.

@@ -159,6 +159,8 @@ pub struct Robot {
     base_is_identity: bool,
     /// Rotation matrix of `base` (the start of [`Robot::chain`]'s recursion).
     base_rot: nalgebra::Matrix3<f64>,
+    /// `base⁻¹`, which IK applies to every pose it is asked.
+    base_inv: Isometry3<f64>,
     /// Radius of the capsule O6 -> TCP, metres (0: none).
     tool_radius: f64,
     /// Extra tool capsules (tool frame).
@@ -229,6 +231,7 @@ impl Robot {
             base: Isometry3::identity(),
             base_is_identity: true,
             base_rot: nalgebra::Matrix3::identity(),
+            base_inv: Isometry3::identity(),
             tool_radius: 0.0,
             tool_capsules: Vec::new(),
             urdf: None,
@@ -312,6 +315,7 @@ impl Robot {
         self.base = base;
         self.base_is_identity = base == Isometry3::identity();
         self.base_rot = base.rotation.to_rotation_matrix().into_inner();
+        self.base_inv = base.inverse();
         Ok(self)
     }
 
@@ -420,6 +424,10 @@ impl Robot {
     pub(crate) fn base_is_identity(&self) -> bool {
         self.base_is_identity
     }
+    /// `base⁻¹`, kept with `base`.
+    pub(crate) fn base_inv(&self) -> &Isometry3<f64> {
+        &self.base_inv
+    }
     /// Rotation matrix of the base.
     pub(crate) fn base_rot(&self) -> &nalgebra::Matrix3<f64> {
         &self.base_rot
@@ -445,12 +453,8 @@ impl Robot {
     /// [`Robot::chain_length`] (1e-3 exactly for the paper arm).
     pub fn default_singularity_eps(&self) -> f64 {
         let l_paper = presets::paper_6dof().chain_length();
-        let l = self.chain_length();
-        if l == l_paper {
-            1e-3
-        } else {
-            1e-3 * (l / l_paper).powi(3)
-        }
+        // For the paper arm the ratio is exactly 1, so this is exactly 1e-3.
+        1e-3 * (self.chain_length() / l_paper).powi(3)
     }
     /// The IK family detected from the DH table.
     pub fn family(&self) -> IkFamily {

@@ -450,7 +450,7 @@ impl Robot {
         // (Identity pre-transform and tool are the common case: skip the products.)
         let mut t = *pose;
         if !self.base_is_identity() {
-            t = self.base().inverse() * t;
+            t = *self.base_inv() * t;
         }
         if !g.pre_is_identity {
             t = g.pre_inv * t;
