@@ -7,8 +7,7 @@
 
 use crate::collision::{ClearanceProfile, CollisionChecker, ProfileCaps, MAX_SEGMENTS};
 use crate::config::{Interpolation, MotionCheck, PlannerConfig};
-use crate::pose::wrap_angle;
-use crate::robot::kinematics::ik::IkSolutions;
+use crate::robot::kinematics::ik::{nearest_branch, IkSolutions};
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use std::fmt;
@@ -221,42 +220,11 @@ fn max_step(a: &[f64; 6], b: &[f64; 6]) -> f64 {
     (0..6).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max)
 }
 
-/// [`wrap_angle`] bit for bit, without its `fmod` (a software routine, called 48 times per sample)
-/// when `|a| < 2π`, which holds for most differences of two joint values: there `a % 2π` is `a`
-/// itself, so `rem_euclid` is `a` or `a + 2π` and the rest is the same arithmetic.
-#[inline(always)]
-fn wrap_near(a: f64) -> f64 {
-    const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
-    if a.abs() < TWO_PI {
-        let mut w = if a < 0.0 { a + TWO_PI } else { a };
-        if w > std::f64::consts::PI {
-            w -= TWO_PI;
-        }
-        w
-    } else {
-        wrap_angle(a)
-    }
-}
-
 /// The IK solution of `pose` on the branch continuing `prev`: the one nearest `prev` joint-wise modulo
 /// 2π (least largest wrapped difference, then least summed difference, then branch order), unwrapped to
 /// `prev + wrap(q - prev)` so that a joint never crosses ±180° by wrapping.
 pub fn continue_branch(checker: &CollisionChecker, pose: &Isometry3<f64>, prev: &[f64; 6]) -> Option<[f64; 6]> {
-    nearest_branch(&checker.robot().ik_raw(pose), prev)
-}
-
-/// [`continue_branch`] on the IK solutions of the pose, already computed.
-fn nearest_branch(sols: &IkSolutions, prev: &[f64; 6]) -> Option<[f64; 6]> {
-    let mut best: Option<([f64; 6], f64, f64)> = None;
-    for s in sols.iter() {
-        let d: [f64; 6] = std::array::from_fn(|i| wrap_near(s.q[i] - prev[i]));
-        let worst = d.iter().map(|x| x.abs()).fold(0.0, f64::max);
-        let sum: f64 = d.iter().map(|x| x.abs()).sum();
-        if best.as_ref().is_none_or(|b| worst < b.1 || (worst == b.1 && sum < b.2)) {
-            best = Some((std::array::from_fn(|i| prev[i] + d[i]), worst, sum));
-        }
-    }
-    best.map(|b| b.0)
+    checker.robot().ik_continue(pose, prev)
 }
 
 /// Cartesian motion from configuration `q_from` (at pose `from`) to pose `to`: returns every
@@ -449,12 +417,20 @@ impl CurveWalk<'_> {
     /// the right half reusing the IK solutions at `u1` (`known`).
     fn interval(&mut self, u0: f64, u1: f64, halvings: u32, known: Option<IkSolutions>) -> Result<(), Rejection> {
         let prev = *self.out.last().expect("the first sample is q_from");
-        let sols = known.unwrap_or_else(|| self.checker.robot().ik_raw(&(self.pose_at)(u1)));
-        let q = nearest_branch(&sols, &prev).ok_or(Rejection::NoIk)?;
+        let robot = self.checker.robot();
+        let (q, pose) = match &known {
+            Some(sols) => (nearest_branch(sols, &prev), None),
+            None => {
+                let pose = (self.pose_at)(u1);
+                (robot.ik_continue(&pose, &prev), Some(pose))
+            }
+        };
+        let q = q.ok_or(Rejection::NoIk)?;
         if max_step(&prev, &q) > self.params.max_joint_step {
             if halvings >= MAX_HALVINGS {
                 return Err(Rejection::Jump);
             }
+            let sols = known.unwrap_or_else(|| robot.ik_raw(&pose.expect("computed without known solutions")));
             let mid = 0.5 * (u0 + u1);
             self.interval(u0, mid, halvings + 1, None)?;
             return self.interval(mid, u1, halvings + 1, Some(sols));
@@ -554,18 +530,21 @@ impl Tracker<'_> {
     /// passed down instead of solved again).
     fn interval(&mut self, s0: f64, s1: f64, halvings: u32, known: Option<IkSolutions>) -> Result<(), Rejection> {
         let prev = *self.out.last().expect("the first sample is q_from");
-        let sols = match known {
-            Some(sols) => sols,
+        let robot = self.checker.robot();
+        let (q, pose) = match &known {
+            Some(sols) => (nearest_branch(sols, &prev), None),
             None => {
                 let pose = if s1 == 1.0 { *self.to } else { self.pose(s1) };
-                self.checker.robot().ik_raw(&pose)
+                (robot.ik_continue(&pose, &prev), Some(pose))
             }
         };
-        let q = nearest_branch(&sols, &prev).ok_or(Rejection::NoIk)?;
+        let q = q.ok_or(Rejection::NoIk)?;
         if max_step(&prev, &q) > self.params.max_joint_step {
             if halvings >= MAX_HALVINGS {
                 return Err(Rejection::Jump);
             }
+            // The right half ends at the same pose: all its solutions, for the new previous sample.
+            let sols = known.unwrap_or_else(|| robot.ik_raw(&pose.expect("computed without known solutions")));
             let mid = 0.5 * (s0 + s1);
             self.interval(s0, mid, halvings + 1, None)?;
             return self.interval(mid, s1, halvings + 1, Some(sols));
@@ -732,43 +711,6 @@ mod tests {
                 let (x, y) = (tracker.pose(s), interpolate_pose(&a, b, s));
                 assert_eq!(x.translation, y.translation);
                 assert_eq!(x.rotation.coords, y.rotation.coords, "s = {s}");
-            }
-        }
-    }
-
-    #[test]
-    fn wrap_near_is_wrap_angle_bit_for_bit() {
-        // Dense over ±5π, the seams at 0, ±π, ±2π and their neighbours, signed zeros and non-finite.
-        let mut xs: Vec<f64> =
-            (-500_000..=500_000).map(|i| i as f64 * (PI / 100_000.0) + 1e-9 * (i % 11) as f64).collect();
-        for base in [0.0, PI, -PI, 2.0 * PI, -2.0 * PI, 3.0 * PI, -3.0 * PI] {
-            let mut up = base;
-            let mut down = base;
-            for _ in 0..64 {
-                xs.extend([up, down]);
-                up = f64::from_bits(if up >= 0.0 { up.to_bits() + 1 } else { up.to_bits() - 1 });
-                down = -(-down).next_up_compat();
-            }
-        }
-        xs.extend([-0.0, f64::MIN_POSITIVE, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300, -1e300]);
-        for x in xs {
-            let (a, b) = (wrap_near(x), wrap_angle(x));
-            assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "{x:e}: {a:e} vs {b:e}");
-        }
-    }
-
-    /// `next_up` for the MSRV (stable `f64::next_up` is newer).
-    trait NextUp {
-        fn next_up_compat(self) -> f64;
-    }
-    impl NextUp for f64 {
-        fn next_up_compat(self) -> f64 {
-            if self == 0.0 {
-                f64::from_bits(1)
-            } else if self > 0.0 {
-                f64::from_bits(self.to_bits() + 1)
-            } else {
-                f64::from_bits(self.to_bits() - 1)
             }
         }
     }

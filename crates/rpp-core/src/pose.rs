@@ -37,6 +37,23 @@ pub fn wrap_angle(a: f64) -> f64 {
     w
 }
 
+/// [`wrap_angle`] bit for bit, without its `fmod` (a software routine, called 48 times per sample)
+/// when `|a| < 2π`, which holds for most differences of two joint values: there `a % 2π` is `a`
+/// itself, so `rem_euclid` is `a` or `a + 2π` and the rest is the same arithmetic.
+#[inline(always)]
+pub(crate) fn wrap_near(a: f64) -> f64 {
+    const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
+    if a.abs() < TWO_PI {
+        let mut w = if a < 0.0 { a + TWO_PI } else { a };
+        if w > std::f64::consts::PI {
+            w -= TWO_PI;
+        }
+        w
+    } else {
+        wrap_angle(a)
+    }
+}
+
 /// Wraps an angle in degrees to (-180, 180].
 pub fn wrap_deg(a: f64) -> f64 {
     let mut w = a.rem_euclid(360.0);
@@ -99,6 +116,43 @@ pub fn joints_to_deg(q: &[f64; 6]) -> [f64; 6] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wrap_near_is_wrap_angle_bit_for_bit() {
+        // Dense over ±5π, the seams at 0, ±π, ±2π and their neighbours, signed zeros and non-finite.
+        let mut xs: Vec<f64> =
+            (-500_000..=500_000).map(|i| i as f64 * (PI / 100_000.0) + 1e-9 * (i % 11) as f64).collect();
+        for base in [0.0, PI, -PI, 2.0 * PI, -2.0 * PI, 3.0 * PI, -3.0 * PI] {
+            let mut up = base;
+            let mut down = base;
+            for _ in 0..64 {
+                xs.extend([up, down]);
+                up = f64::from_bits(if up >= 0.0 { up.to_bits() + 1 } else { up.to_bits() - 1 });
+                down = -(-down).next_up_compat();
+            }
+        }
+        xs.extend([-0.0, f64::MIN_POSITIVE, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300, -1e300]);
+        for x in xs {
+            let (a, b) = (wrap_near(x), wrap_angle(x));
+            assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "{x:e}: {a:e} vs {b:e}");
+        }
+    }
+
+    /// `next_up` for the MSRV (stable `f64::next_up` is newer).
+    trait NextUp {
+        fn next_up_compat(self) -> f64;
+    }
+    impl NextUp for f64 {
+        fn next_up_compat(self) -> f64 {
+            if self == 0.0 {
+                f64::from_bits(1)
+            } else if self > 0.0 {
+                f64::from_bits(self.to_bits() + 1)
+            } else {
+                f64::from_bits(self.to_bits() - 1)
+            }
+        }
+    }
 
     #[test]
     fn rpy_round_trip_on_canonical_range() {

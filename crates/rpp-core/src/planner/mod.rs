@@ -25,6 +25,7 @@ mod prune;
 mod smooth;
 mod validity;
 
+pub use assemble::{TIMING_MAX_DEVIATION, TIMING_STEP};
 pub use budget::{estimate_work, work_budget, WorkEstimate, WorkWarning, HARD_WORK_UNITS, SOFT_WORK_UNITS};
 pub use check::{check, reachability_of_end_points, Reachability, SceneReport};
 

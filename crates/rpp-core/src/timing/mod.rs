@@ -262,7 +262,8 @@ pub fn time_parameterize(waypoints: &[[f64; 6]], limits: &Limits, options: &Timi
     if stretch > 1.0 {
         timed.stretch(stretch);
     }
-    let (vr, ar) = timed.measure_ratios();
+    // Unstretched, a second measurement would repeat the first exactly.
+    let (vr, ar) = if stretch > 1.0 { timed.measure_ratios() } else { (vr, ar) };
     timed.max_velocity_ratio = vr;
     timed.max_acceleration_ratio = ar;
     timed.time_stretch = stretch;
@@ -391,20 +392,90 @@ impl Timed {
     }
 
     /// `(max |q̇_j|/vmax_j, max |q̈_j|/amax_j)` at τ = 0, ¼, ½, ¾, 1 of every piece.
+    ///
+    /// The pieces are measured in parallel: a maximum of non-negative values does not depend on
+    /// the order it is taken in, so the result is the same on any number of threads.
     fn measure_ratios(&self) -> (f64, f64) {
+        use rayon::prelude::*;
+        let max2 = |a: (f64, f64), b: (f64, f64)| (a.0.max(b.0), a.1.max(b.1));
+        self.parts
+            .iter()
+            .map(|part| {
+                (0..part.knots.len().saturating_sub(1))
+                    .into_par_iter()
+                    .with_min_len(MEASURE_CHUNK)
+                    .fold(|| (0.0f64, 0.0f64), |r, i| self.piece_ratios(part, i, r))
+                    .reduce(|| (0.0, 0.0), max2)
+            })
+            .fold((0.0, 0.0), max2)
+    }
+
+    /// [`Timed::measure_ratios`] over the piece from knot `i` to knot `i + 1` of `part`, raising
+    /// the running maxima `(vr, ar)`.
+    #[inline]
+    fn piece_ratios(&self, part: &Part, i: usize, (mut vr, mut ar): (f64, f64)) -> (f64, f64) {
+        let (k, next) = (part.knots[i], part.knots[i + 1]);
+        let seg = &part.path.segments[k.seg];
+        let h = next.t - k.t;
+        if let path::Shape::Line { dir, .. } = &seg.shape {
+            // f' is constant and f'' = 0: |q̇| is largest at an end of the piece (ṡ is
+            // linear in τ) and |q̈| = |f'| |s̈| is constant, so the ends decide.
+            let v = k.v.max((k.v + k.acc * h).max(0.0));
+            for j in 0..6 {
+                vr = raise(vr, (dir[j] * v).abs(), self.max_velocity[j]);
+                ar = raise(ar, (dir[j] * k.acc).abs(), self.max_acceleration[j]);
+            }
+            return (vr, ar);
+        }
+        for f in [0.0, 0.25, 0.5, 0.75, 1.0] {
+            let tau = f * h;
+            let s = (k.s + k.v * tau + 0.5 * k.acc * tau * tau).clamp(k.s, next.s);
+            let v = (k.v + k.acc * tau).max(0.0);
+            let (d1, d2) = seg.derivs(s);
+            for j in 0..6 {
+                vr = raise(vr, (d1[j] * v).abs(), self.max_velocity[j]);
+                ar = raise(ar, (d1[j] * k.acc + d2[j] * v * v).abs(), self.max_acceleration[j]);
+            }
+        }
+        (vr, ar)
+    }
+}
+
+/// Pieces per parallel task of [`Timed::measure_ratios`] at least (a piece costs about 0.2 µs).
+const MEASURE_CHUNK: usize = 512;
+
+/// `max(r, x / m)` for `x ≥ 0` (or NaN) and a finite `m > 0`, bit for bit, dividing only when the
+/// quotient can matter: `x < fl(fl(r m) (1 − 2⁻⁵⁰))` implies `x < r m` exactly (each rounding is
+/// within a factor `1 + 2⁻⁵³`), so `x / m < r` and its rounding is at most `r`. Most of a
+/// time-optimal trajectory is at some limit, so `r` is near 1 early and nearly every division
+/// (the measurement's main cost) is skipped.
+#[inline(always)]
+fn raise(r: f64, x: f64, m: f64) -> f64 {
+    const BELOW: f64 = 1.0 - 1.0 / (1u64 << 50) as f64;
+    if x < r * m * BELOW {
+        r
+    } else {
+        r.max(x / m)
+    }
+}
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The measurement as it was before the division filter and the parallel pieces.
+    fn measure_plain(t: &Timed) -> (f64, f64) {
         let (mut vr, mut ar) = (0.0f64, 0.0f64);
-        for part in &self.parts {
+        for part in &t.parts {
             for w in part.knots.windows(2) {
                 let (k, next) = (w[0], w[1]);
                 let seg = &part.path.segments[k.seg];
                 let h = next.t - k.t;
                 if let path::Shape::Line { dir, .. } = &seg.shape {
-                    // f' is constant and f'' = 0: |q̇| is largest at an end of the piece (ṡ is
-                    // linear in τ) and |q̈| = |f'| |s̈| is constant, so the ends decide.
                     let v = k.v.max((k.v + k.acc * h).max(0.0));
                     for j in 0..6 {
-                        vr = vr.max((dir[j] * v).abs() / self.max_velocity[j]);
-                        ar = ar.max((dir[j] * k.acc).abs() / self.max_acceleration[j]);
+                        vr = vr.max((dir[j] * v).abs() / t.max_velocity[j]);
+                        ar = ar.max((dir[j] * k.acc).abs() / t.max_acceleration[j]);
                     }
                     continue;
                 }
@@ -414,12 +485,54 @@ impl Timed {
                     let v = (k.v + k.acc * tau).max(0.0);
                     let (d1, d2) = seg.derivs(s);
                     for j in 0..6 {
-                        vr = vr.max((d1[j] * v).abs() / self.max_velocity[j]);
-                        ar = ar.max((d1[j] * k.acc + d2[j] * v * v).abs() / self.max_acceleration[j]);
+                        vr = vr.max((d1[j] * v).abs() / t.max_velocity[j]);
+                        ar = ar.max((d1[j] * k.acc + d2[j] * v * v).abs() / t.max_acceleration[j]);
                     }
                 }
             }
         }
         (vr, ar)
+    }
+
+    proptest! {
+        #[test]
+        fn raise_is_max_of_the_quotient(r in 0.0f64..4.0, x in 0.0f64..8.0, m in 1e-3f64..50.0, near in 0u8..3) {
+            // Also quotients within a few ulps of r, where the filter must not decide wrongly.
+            let x = match near { 0 => x, 1 => r * m, _ => f64::from_bits((r * m).to_bits() + 1) };
+            prop_assert_eq!(raise(r, x, m).to_bits(), r.max(x / m).to_bits());
+        }
+    }
+
+    #[test]
+    fn raise_edge_cases() {
+        for (r, x, m) in [(0.0, 0.0, 1.0), (1.0, f64::NAN, 2.0), (1.0, f64::INFINITY, 2.0), (f64::INFINITY, 3.0, 1.0)] {
+            assert_eq!(raise(r, x, m).to_bits(), r.max(x / m).to_bits(), "{r} {x} {m}");
+        }
+    }
+
+    #[test]
+    fn measurement_is_the_plain_one_on_any_thread_count() {
+        // A dense wavy path (many arcs, several thousand pieces) with a stop in the middle.
+        let mut pts: Vec<[f64; 6]> = (0..300)
+            .map(|i| {
+                let u = i as f64 / 299.0;
+                [1.5 * u, 0.8 * (9.0 * u).sin(), -0.6 * u * u, 0.4 * (5.0 * u).cos(), 0.3 * u, -0.2 * (7.0 * u).sin()]
+            })
+            .collect();
+        // Back along the incoming segment: a reversal, which the path cannot blend.
+        let (a, b) = (pts[149], pts[150]);
+        pts.insert(151, std::array::from_fn(|j| b[j] - 0.5 * (b[j] - a[j])));
+        let limits =
+            Limits { max_velocity: [2.0, 2.0, 2.0, 3.0, 3.0, 3.0], max_acceleration: [4.0, 4.0, 4.0, 8.0, 8.0, 8.0] };
+        let timed = time_parameterize(&pts, &limits, &TimingOptions { max_deviation: 1e-4, time_step: 1e-3 }).unwrap();
+        let knots: usize = timed.parts.iter().map(|p| p.knots.len()).sum();
+        assert!(timed.parts.len() >= 2 && knots > 4 * MEASURE_CHUNK, "{} parts, {knots} knots", timed.parts.len());
+        let plain = measure_plain(&timed);
+        assert!(plain.0 > 0.5 && plain.1 > 0.5, "{plain:?}");
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let got = pool.install(|| timed.measure_ratios());
+            assert_eq!((got.0.to_bits(), got.1.to_bits()), (plain.0.to_bits(), plain.1.to_bits()), "{threads} threads");
+        }
     }
 }

@@ -43,7 +43,7 @@
 //! rest, so the pose is still reproduced.
 
 use crate::error::{Result, RppError};
-use crate::pose::wrap_angle;
+use crate::pose::{wrap_angle, wrap_near};
 use crate::robot::kinematics::fk::LinkConst;
 use crate::robot::{DhJoint, Robot};
 use nalgebra::{Isometry3, Matrix3, Vector3};
@@ -438,15 +438,77 @@ impl Robot {
     ///
     /// Branch order, singular flag and free angles: see the [module docs](self).
     pub fn ik_raw(&self, pose: &Isometry3<f64>) -> IkSolutions {
-        let kin = self.kin();
-        let g = &kin.ik;
-        let l = &kin.links;
+        let g = &self.kin().ik;
         let mut out = IkSolutions::empty();
+        let Some(prep) = self.prepare(pose) else { return out };
+        let mut slots: [Option<IkSolution>; 8] = [None; 8];
+        for sh in self.shoulder_roots(&prep).into_iter().flatten() {
+            match g.family {
+                IkFamily::ParallelAxes234 => {
+                    let Some(wrists) = self.wrists(&prep, &sh) else { continue };
+                    for w in &wrists {
+                        for sol in self.elbows(&prep, &sh, w).into_iter().flatten() {
+                            slots[sol.branch as usize] = Some(sol);
+                        }
+                    }
+                }
+                IkFamily::SphericalWrist => self.spherical_solutions(&prep, &sh, &mut slots),
+            }
+        }
+        for s in slots.into_iter().flatten() {
+            out.push(s);
+        }
+        out
+    }
+
+    /// The solution of `pose` on the branch continuing `prev`: exactly
+    /// `nearest_branch(&self.ik_raw(pose), prev)` (same solution, same bits), computed by branch and
+    /// bound for the parallel family. A solution's largest wrapped joint difference from `prev`
+    /// is at least that of any of its joints, so once a solution is known, a shoulder root whose
+    /// joint 1 alone differs by more (or a wrist pair whose joints 1, 5 or 6 do) cannot be nearer,
+    /// and its remaining angles (most of the `atan2` calls of the closed form) are never computed.
+    /// Roots are tried nearest first, so along a tracked motion the continued branch is found
+    /// first and the others stop at joint 1 or at the wrist.
+    pub fn ik_continue(&self, pose: &Isometry3<f64>, prev: &[f64; 6]) -> Option<[f64; 6]> {
+        let g = &self.kin().ik;
+        if g.family != IkFamily::ParallelAxes234 {
+            return nearest_branch(&self.ik_raw(pose), prev);
+        }
+        let prep = self.prepare(pose)?;
+        let roots = self.shoulder_roots(&prep);
+        let d1 = roots.map(|r| r.map(|r| wrap_near(r.q1 - prev[0]).abs()));
+        let mut best = Nearest::default();
+        // Nearer root first; equal bounds keep the branch order.
+        let order = if matches!((d1[0], d1[1]), (Some(a), Some(b)) if b < a) { [1, 0] } else { [0, 1] };
+        for si in order {
+            let (Some(sh), Some(lb1)) = (roots[si], d1[si]) else { continue };
+            if best.excludes(lb1) {
+                continue;
+            }
+            let Some(wrists) = self.wrists(&prep, &sh) else { continue };
+            let lb = wrists.map(|w| lb1.max(wrap_near(w.q5 - prev[4]).abs()).max(wrap_near(w.q6 - prev[5]).abs()));
+            for wi in if lb[1] < lb[0] { [1, 0] } else { [0, 1] } {
+                if best.excludes(lb[wi]) {
+                    continue;
+                }
+                for sol in self.elbows(&prep, &sh, &wrists[wi]).into_iter().flatten() {
+                    best.offer(&sol, prev);
+                }
+            }
+        }
+        best.q
+    }
+
+    /// The flange pose in the frame joint 1 rotates in, `T' = RotZ(θ1') T16` (module docs), its
+    /// rotation and the wrist point; `None` for a non-finite pose or one beyond the arm's reach.
+    #[inline(always)]
+    fn prepare(&self, pose: &Isometry3<f64>) -> Option<Prepared> {
+        let g = &self.kin().ik;
+        let l = &self.kin().links;
         if !pose.translation.vector.iter().all(|v| v.is_finite()) || !pose.rotation.coords.iter().all(|v| v.is_finite())
         {
-            return out;
+            return None;
         }
-        // Flange pose, in the frame joint 1 rotates in: T' = RotZ(θ1') T16 (module docs).
         // (Identity pre-transform and tool are the common case: skip the products.)
         let mut t = *pose;
         if !self.base_is_identity() {
@@ -465,127 +527,258 @@ impl Robot {
         // closed form would only turn lost digits (a 1e80 m pose) into NaN or wrong angles.
         let reach: f64 = l.iter().map(|k| k.a.abs() + k.d.abs()).sum();
         if !(wp.norm() <= reach * (1.0 + 1e-9) + 1e-9) {
-            return out;
+            return None;
         }
-        let mut slots: [Option<IkSolution>; 8] = [None; 8];
-        for (si, sh) in g.shoulder(&l[1], &wp).into_iter().enumerate() {
-            let Some((c1, s1, sing_s)) = sh else { continue };
+        Some(Prepared { t, rot, wp })
+    }
+
+    /// Both shoulder roots (module docs), with the planar frame each fixes and joint 1.
+    #[inline(always)]
+    fn shoulder_roots(&self, prep: &Prepared) -> [Option<ShoulderRoot>; 2] {
+        let g = &self.kin().ik;
+        let l = &self.kin().links;
+        let roots = g.shoulder(&l[1], &prep.wp);
+        std::array::from_fn(|si| {
+            let (c1, s1, sing) = roots[si]?;
             // G = RotZ(θ1') RotX(alpha2): its columns are x, y of the planar frame and n = z2.
             let gm =
                 Matrix3::new(c1, -s1 * l[1].ca, s1 * l[1].sa, s1, c1 * l[1].ca, -c1 * l[1].sa, 0.0, l[1].sa, l[1].ca);
             let o2 = Vector3::new(l[1].a * c1, l[1].a * s1, 0.0);
-            match g.family {
-                IkFamily::ParallelAxes234 => {
-                    let z4 = g.s34 * gm.column(2).into_owned();
-                    let n6 = rot.tr_mul(&z4);
-                    let Some((c5, s5)) = wrist_cos_sin(&l[4], &l[5], n6.z, norm2(n6.x, n6.y)) else { continue };
-                    let q1 = joint((c1, s1), l[0].offset);
-                    let t5 = s5.atan2(c5);
-                    let mut first6: Option<f64> = None;
-                    for (wi, (s5, t5)) in [(s5, t5), (-s5, -t5)].into_iter().enumerate() {
-                        // u = R46ᵀ e_z with θ6' = 0: n6 is u rotated by -θ6'.
-                        let u = (l[4].sa * s5, l[5].ca * l[4].sa * c5 + l[5].sa * l[4].ca);
-                        let uxy = norm2(u.0, u.1);
-                        let r45 = link_rot(&l[4], c5, s5);
-                        let p46 = link_trans(&l[4]) + r45 * link_trans(&l[5]);
-                        // O4 in the planar frame for a given (cos θ6', sin θ6').
-                        let planar_at = |cs6: (f64, f64)| {
-                            let r04 = rot * (r45 * link_rot(&l[5], cs6.0, cs6.1)).transpose();
-                            let d = t.translation.vector - r04 * p46 - o2;
-                            (gm.column(0).dot(&d), gm.column(1).dot(&d), r04)
-                        };
-                        let mut cs6 = if uxy < FREE_TOL { g.o6 } else { angle_diff(u, (n6.x, n6.y)) };
-                        let (mut px, mut py, mut r04) = planar_at(cs6);
-                        if uxy < FREE_TOL && !g.planar_reachable(px, py) {
-                            // Wrist aligned: axes 2, 3, 4, 6 are parallel and θ6 trades off against the
-                            // planar chain, but O4 moves on a circle with θ6 (the offset between axes 4 and
-                            // 6), so θ6 = 0 may leave O4 out of the planar reach. Then θ6 puts O4 on the
-                            // circle where its distance is mid-way in the reach annulus (or nearest to it).
-                            cs6 = g.free_theta6(&planar_at);
-                            (px, py, r04) = planar_at(cs6);
-                        }
-                        // φ = θ2' + s3 θ3' + s34 θ4' from the x axis of frame 4 in the planar frame.
-                        let x4 = r04.column(0);
-                        let phi = gm.column(1).dot(&x4).atan2(gm.column(0).dot(&x4));
-                        // With ±90° twists u flips with sin θ5', so the second wrist has θ6' + π: one atan2 less.
-                        let t6 = match (wi, g.right_twists && uxy >= FREE_TOL, first6) {
-                            (1, true, Some(t)) => t + PI,
-                            _ => cs6.1.atan2(cs6.0),
-                        };
-                        if uxy >= FREE_TOL {
-                            first6 = Some(t6);
-                        }
-                        let (q5, q6) = (wrap(t5 - l[4].offset), wrap(t6 - l[5].offset));
-                        for (ei, pl) in g.planar(px, py).into_iter().enumerate() {
-                            let Some(pl) = pl else { continue };
-                            let th4 = g.s34 * (phi - pl.th2 - pl.beta);
-                            let q = [
-                                q1,
-                                wrap(pl.th2 - l[1].offset),
-                                wrap(g.s3 * pl.beta - l[2].offset),
-                                wrap(th4 - l[3].offset),
-                                q5,
-                                q6,
-                            ];
-                            let singular = sing_s || pl.sing || uxy < SINGULAR_TOL;
-                            let branch = 4 * si + 2 * wi + ei;
-                            slots[branch] = Some(IkSolution { q, branch: branch as u8, singular });
-                        }
-                    }
-                }
-                IkFamily::SphericalWrist => {
-                    let d = wp - o2;
-                    let (px, py) = (gm.column(0).dot(&d), gm.column(1).dot(&d));
-                    let q1 = joint((c1, s1), l[0].offset);
-                    for (ei, pl) in g.planar(px, py).into_iter().enumerate() {
-                        let Some(pl) = pl else { continue };
-                        let (cs2, cs3) = (pl.cs2, (pl.csb.0, g.s3 * pl.csb.1));
-                        let (q2, q3) = (wrap(pl.th2 - l[1].offset), wrap(g.s3 * pl.beta - l[2].offset));
-                        let r03 = gm * rot_z(cs2) * link_rot(&l[2], cs3.0, cs3.1);
-                        // R' = RotX(alpha4)ᵀ R03ᵀ R06 = RotZ(θ4') RotX(a5) RotZ(θ5') RotX(a6) RotZ(θ6').
-                        let rp = link_rot(&l[3], 1.0, 0.0).tr_mul(&r03.tr_mul(&rot));
-                        let m = rp.column(2);
-                        let Some((c5, s5)) = wrist_cos_sin(&l[4], &l[5], m.z, norm2(m.x, m.y)) else { continue };
-                        let t5 = s5.atan2(c5);
-                        let mut first: Option<(f64, f64)> = None;
-                        for (wi, (s5, t5)) in [(s5, t5), (-s5, -t5)].into_iter().enumerate() {
-                            // v = RotX(a5) RotZ(θ5') RotX(a6) e_z: m is v rotated by θ4'.
-                            let v = (l[5].sa * s5, -l[4].ca * l[5].sa * c5 - l[4].sa * l[5].ca);
-                            let vxy = norm2(v.0, v.1);
-                            let r5 = link_rot(&l[4], c5, s5);
-                            let (t4, t6) = if let (1, true, Some((a, b))) = (wi, g.right_twists, first) {
-                                // With ±90° twists the second wrist is (θ4 + π, -θ5, θ6 + π): RotZ(π) RotX(±90°)
-                                // RotZ(-θ5) RotX(±90°) RotZ(π) = RotX(±90°) RotZ(θ5) RotX(±90°).
-                                (a + PI, b + PI)
-                            } else if vxy < FREE_TOL {
-                                // Wrist aligned: θ6 = 0, θ4 takes the whole rotation about z4.
-                                let x = rp * (r5 * link_rot(&l[5], g.o6.0, g.o6.1)).transpose();
-                                (x[(1, 0)].atan2(x[(0, 0)]), l[5].offset)
-                            } else {
-                                let cs4 = angle_diff((m.x, m.y), v);
-                                // θ6 from the whole rotation, so a rounding slip of θ4 is not passed on.
-                                let y = (rot_z(cs4) * r5 * link_rot(&l[5], 1.0, 0.0)).tr_mul(&rp);
-                                (cs4.1.atan2(cs4.0), y[(1, 0)].atan2(y[(0, 0)]))
-                            };
-                            if vxy >= FREE_TOL {
-                                first = Some((t4, t6));
-                            }
-                            let q =
-                                [q1, q2, q3, wrap(t4 - l[3].offset), wrap(t5 - l[4].offset), wrap(t6 - l[5].offset)];
-                            let singular = sing_s || pl.sing || vxy < SINGULAR_TOL;
-                            let branch = 4 * si + 2 * wi + ei;
-                            slots[branch] = Some(IkSolution { q, branch: branch as u8, singular });
-                        }
-                    }
-                }
-            }
-        }
-        for s in slots.into_iter().flatten() {
-            out.push(s);
-        }
-        out
+            Some(ShoulderRoot { si, sing, gm, o2, q1: joint((c1, s1), l[0].offset) })
+        })
     }
 
+    /// Parallel family: the two wrist roots of a shoulder root, each up to joints 5 and 6; `None`
+    /// when the wrist cannot reach `z4`.
+    #[inline(always)]
+    fn wrists(&self, prep: &Prepared, sh: &ShoulderRoot) -> Option<[Wrist; 2]> {
+        let g = &self.kin().ik;
+        let l = &self.kin().links;
+        let z4 = g.s34 * sh.gm.column(2).into_owned();
+        let n6 = prep.rot.tr_mul(&z4);
+        let (c5, s5) = wrist_cos_sin(&l[4], &l[5], n6.z, norm2(n6.x, n6.y))?;
+        let t5 = s5.atan2(c5);
+        let mut first6: Option<f64> = None;
+        let mut head = |wi: usize, s5: f64, t5: f64| {
+            // u = R46ᵀ e_z with θ6' = 0: n6 is u rotated by -θ6'.
+            let u = (l[4].sa * s5, l[5].ca * l[4].sa * c5 + l[5].sa * l[4].ca);
+            let uxy = norm2(u.0, u.1);
+            let mut w = Wrist { wi, c5, s5, uxy, cs6: g.o6, q5: 0.0, q6: 0.0 };
+            if uxy < FREE_TOL {
+                let frame = self.wrist_frame(&w);
+                let at = |cs6| self.planar_at(prep, sh, &frame, cs6);
+                let (px, py, _) = at(g.o6);
+                if !g.planar_reachable(px, py) {
+                    // Wrist aligned: axes 2, 3, 4, 6 are parallel and θ6 trades off against the
+                    // planar chain, but O4 moves on a circle with θ6 (the offset between axes 4 and
+                    // 6), so θ6 = 0 may leave O4 out of the planar reach. Then θ6 puts O4 on the
+                    // circle where its distance is mid-way in the reach annulus (or nearest to it).
+                    w.cs6 = g.free_theta6(&at);
+                }
+            } else {
+                w.cs6 = angle_diff(u, (n6.x, n6.y));
+            }
+            // With ±90° twists u flips with sin θ5', so the second wrist has θ6' + π: one atan2 less.
+            let t6 = match (wi, g.right_twists && uxy >= FREE_TOL, first6) {
+                (1, true, Some(t)) => t + PI,
+                _ => w.cs6.1.atan2(w.cs6.0),
+            };
+            if uxy >= FREE_TOL {
+                first6 = Some(t6);
+            }
+            (w.q5, w.q6) = (wrap(t5 - l[4].offset), wrap(t6 - l[5].offset));
+            w
+        };
+        let w0 = head(0, s5, t5);
+        Some([w0, head(1, -s5, -t5)])
+    }
+
+    /// `R45` and `O4 → O6` in frame 4 of a wrist root (functions of θ5 alone).
+    #[inline(always)]
+    fn wrist_frame(&self, w: &Wrist) -> (Matrix3<f64>, Vector3<f64>) {
+        let l = &self.kin().links;
+        let r45 = link_rot(&l[4], w.c5, w.s5);
+        (r45, link_trans(&l[4]) + r45 * link_trans(&l[5]))
+    }
+
+    /// O4 in the planar frame of `sh`, and `R04`, for a given `(cos θ6', sin θ6')` of a wrist
+    /// root whose [`Robot::wrist_frame`] is `(r45, p46)`.
+    #[inline(always)]
+    fn planar_at(
+        &self,
+        prep: &Prepared,
+        sh: &ShoulderRoot,
+        (r45, p46): &(Matrix3<f64>, Vector3<f64>),
+        cs6: (f64, f64),
+    ) -> (f64, f64, Matrix3<f64>) {
+        let l = &self.kin().links;
+        let r04 = prep.rot * (r45 * link_rot(&l[5], cs6.0, cs6.1)).transpose();
+        let d = prep.t.translation.vector - r04 * p46 - sh.o2;
+        (sh.gm.column(0).dot(&d), sh.gm.column(1).dot(&d), r04)
+    }
+
+    /// Parallel family: the two elbow solutions of a wrist root (joints 2, 3, 4 of the planar
+    /// 3R chain).
+    #[inline(always)]
+    fn elbows(&self, prep: &Prepared, sh: &ShoulderRoot, w: &Wrist) -> [Option<IkSolution>; 2] {
+        let g = &self.kin().ik;
+        let l = &self.kin().links;
+        let (px, py, r04) = self.planar_at(prep, sh, &self.wrist_frame(w), w.cs6);
+        // φ = θ2' + s3 θ3' + s34 θ4' from the x axis of frame 4 in the planar frame.
+        let x4 = r04.column(0);
+        let phi = sh.gm.column(1).dot(&x4).atan2(sh.gm.column(0).dot(&x4));
+        let roots = g.planar(px, py);
+        std::array::from_fn(|ei| {
+            let pl = roots[ei]?;
+            let th4 = g.s34 * (phi - pl.th2 - pl.beta);
+            let q = [
+                sh.q1,
+                wrap(pl.th2 - l[1].offset),
+                wrap(g.s3 * pl.beta - l[2].offset),
+                wrap(th4 - l[3].offset),
+                w.q5,
+                w.q6,
+            ];
+            let singular = sh.sing || pl.sing || w.uxy < SINGULAR_TOL;
+            let branch = 4 * sh.si + 2 * w.wi + ei;
+            Some(IkSolution { q, branch: branch as u8, singular })
+        })
+    }
+
+    /// Spherical family: the (up to) four solutions of a shoulder root, into `slots` by branch.
+    fn spherical_solutions(&self, prep: &Prepared, sh: &ShoulderRoot, slots: &mut [Option<IkSolution>; 8]) {
+        let g = &self.kin().ik;
+        let l = &self.kin().links;
+        let (rot, wp, gm, o2, q1, si, sing_s) = (prep.rot, prep.wp, sh.gm, sh.o2, sh.q1, sh.si, sh.sing);
+        let d = wp - o2;
+        let (px, py) = (gm.column(0).dot(&d), gm.column(1).dot(&d));
+        for (ei, pl) in g.planar(px, py).into_iter().enumerate() {
+            let Some(pl) = pl else { continue };
+            let (cs2, cs3) = (pl.cs2, (pl.csb.0, g.s3 * pl.csb.1));
+            let (q2, q3) = (wrap(pl.th2 - l[1].offset), wrap(g.s3 * pl.beta - l[2].offset));
+            let r03 = gm * rot_z(cs2) * link_rot(&l[2], cs3.0, cs3.1);
+            // R' = RotX(alpha4)ᵀ R03ᵀ R06 = RotZ(θ4') RotX(a5) RotZ(θ5') RotX(a6) RotZ(θ6').
+            let rp = link_rot(&l[3], 1.0, 0.0).tr_mul(&r03.tr_mul(&rot));
+            let m = rp.column(2);
+            let Some((c5, s5)) = wrist_cos_sin(&l[4], &l[5], m.z, norm2(m.x, m.y)) else { continue };
+            let t5 = s5.atan2(c5);
+            let mut first: Option<(f64, f64)> = None;
+            for (wi, (s5, t5)) in [(s5, t5), (-s5, -t5)].into_iter().enumerate() {
+                // v = RotX(a5) RotZ(θ5') RotX(a6) e_z: m is v rotated by θ4'.
+                let v = (l[5].sa * s5, -l[4].ca * l[5].sa * c5 - l[4].sa * l[5].ca);
+                let vxy = norm2(v.0, v.1);
+                let r5 = link_rot(&l[4], c5, s5);
+                let (t4, t6) = if let (1, true, Some((a, b))) = (wi, g.right_twists, first) {
+                    // With ±90° twists the second wrist is (θ4 + π, -θ5, θ6 + π): RotZ(π) RotX(±90°)
+                    // RotZ(-θ5) RotX(±90°) RotZ(π) = RotX(±90°) RotZ(θ5) RotX(±90°).
+                    (a + PI, b + PI)
+                } else if vxy < FREE_TOL {
+                    // Wrist aligned: θ6 = 0, θ4 takes the whole rotation about z4.
+                    let x = rp * (r5 * link_rot(&l[5], g.o6.0, g.o6.1)).transpose();
+                    (x[(1, 0)].atan2(x[(0, 0)]), l[5].offset)
+                } else {
+                    let cs4 = angle_diff((m.x, m.y), v);
+                    // θ6 from the whole rotation, so a rounding slip of θ4 is not passed on.
+                    let y = (rot_z(cs4) * r5 * link_rot(&l[5], 1.0, 0.0)).tr_mul(&rp);
+                    (cs4.1.atan2(cs4.0), y[(1, 0)].atan2(y[(0, 0)]))
+                };
+                if vxy >= FREE_TOL {
+                    first = Some((t4, t6));
+                }
+                let q = [q1, q2, q3, wrap(t4 - l[3].offset), wrap(t5 - l[4].offset), wrap(t6 - l[5].offset)];
+                let singular = sing_s || pl.sing || vxy < SINGULAR_TOL;
+                let branch = 4 * si + 2 * wi + ei;
+                slots[branch] = Some(IkSolution { q, branch: branch as u8, singular });
+            }
+        }
+    }
+}
+
+/// The flange pose of [`Robot::prepare`].
+struct Prepared {
+    t: Isometry3<f64>,
+    rot: Matrix3<f64>,
+    wp: Vector3<f64>,
+}
+
+/// One shoulder root: its singular flag, the planar frame `G` and `O2`, and joint 1.
+#[derive(Clone, Copy)]
+struct ShoulderRoot {
+    si: usize,
+    sing: bool,
+    gm: Matrix3<f64>,
+    o2: Vector3<f64>,
+    q1: f64,
+}
+
+/// Parallel family: one wrist root of a shoulder root, solved up to joints 5 and 6 (kept small:
+/// the branch and bound passes these around; what else the elbows need is recomputed from them).
+#[derive(Clone, Copy)]
+struct Wrist {
+    wi: usize,
+    c5: f64,
+    s5: f64,
+    uxy: f64,
+    cs6: (f64, f64),
+    q5: f64,
+    q6: f64,
+}
+
+/// The nearest solution so far of [`Robot::ik_continue`], under [`nearest_branch`]'s order.
+#[derive(Default)]
+struct Nearest {
+    q: Option<[f64; 6]>,
+    worst: f64,
+    sum: f64,
+    branch: u8,
+}
+
+impl Nearest {
+    /// Whether a solution whose largest difference is at least `bound` cannot replace this one.
+    #[inline(always)]
+    fn excludes(&self, bound: f64) -> bool {
+        self.q.is_some() && bound > self.worst
+    }
+
+    /// [`nearest_branch`]'s comparison, with the branch order made explicit so that solutions
+    /// may be offered in any order: least largest difference, then least sum, then lower branch.
+    #[inline(always)]
+    fn offer(&mut self, sol: &IkSolution, prev: &[f64; 6]) {
+        let (d, worst, sum) = branch_distance(&sol.q, prev);
+        let better = self.q.is_none()
+            || worst < self.worst
+            || (worst == self.worst && (sum < self.sum || (sum == self.sum && sol.branch < self.branch)));
+        if better {
+            *self = Nearest { q: Some(std::array::from_fn(|i| prev[i] + d[i])), worst, sum, branch: sol.branch };
+        }
+    }
+}
+
+/// The wrapped differences of `q` from `prev`, their largest magnitude and their summed magnitude.
+#[inline(always)]
+fn branch_distance(q: &[f64; 6], prev: &[f64; 6]) -> ([f64; 6], f64, f64) {
+    let d: [f64; 6] = std::array::from_fn(|i| wrap_near(q[i] - prev[i]));
+    let worst = d.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    let sum: f64 = d.iter().map(|x| x.abs()).sum();
+    (d, worst, sum)
+}
+
+/// The IK solution among `sols` on the branch continuing `prev`: the one nearest `prev`
+/// joint-wise modulo 2π (least largest wrapped difference, then least summed difference, then
+/// branch order), unwrapped to `prev + wrap(q - prev)` so that a joint never crosses ±180° by
+/// wrapping.
+pub(crate) fn nearest_branch(sols: &IkSolutions, prev: &[f64; 6]) -> Option<[f64; 6]> {
+    let mut best: Option<([f64; 6], f64, f64)> = None;
+    for s in sols.iter() {
+        let (d, worst, sum) = branch_distance(&s.q, prev);
+        if best.as_ref().is_none_or(|b| worst < b.1 || (worst == b.1 && sum < b.2)) {
+            best = Some((std::array::from_fn(|i| prev[i] + d[i]), worst, sum));
+        }
+    }
+    best.map(|b| b.0)
+}
+
+impl Robot {
     /// All solutions within the joint limits; for a joint whose range is wider than 360°, every
     /// 2π-equivalent inside the limits is listed. Ordered by branch, then by equivalent.
     ///
@@ -714,6 +907,45 @@ mod itself_tests {
         for q in cases {
             let want = robot.nearest_equivalent(&q, &q).map(|v| v.map(f64::to_bits));
             assert_eq!(robot.nearest_equivalent_of_itself(&q).map(|v| v.map(f64::to_bits)), want, "q = {q:?}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod continue_tests {
+    use super::nearest_branch;
+    use crate::robot::Robot;
+    use proptest::prelude::*;
+    use std::f64::consts::PI;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(4000))]
+        /// The branch and bound finds exactly what the full solution set gives: along a tracked
+        /// motion (the previous configuration near a solution, possibly 2π away), from anywhere,
+        /// and at wrist-aligned, stretched and unreachable poses.
+        #[test]
+        fn ik_continue_is_the_nearest_of_all_solutions(
+            q in proptest::array::uniform6(-PI..PI),
+            kind in 0u8..4,
+            offset in proptest::array::uniform6(-0.3f64..0.3),
+            turns in proptest::array::uniform6(-1i32..=1),
+            pick in 0usize..8,
+            far in any::<bool>(),
+            name in proptest::sample::select(vec!["paper-6dof", "ur5", "puma560"]),
+        ) {
+            let robot = Robot::preset(name).expect("preset");
+            let mut q = q;
+            match kind { 0 => q[4] = 0.0, 1 => q[2] = 0.0, _ => {} }
+            let mut pose = robot.fk(&q);
+            if kind == 3 {
+                pose.translation.vector *= 1.7;
+            }
+            let sols = robot.ik_raw(&pose);
+            let base = if far || sols.is_empty() { q } else { sols[pick % sols.len()].q };
+            let spread = if far { 10.0 } else { 1.0 };
+            let prev: [f64; 6] = std::array::from_fn(|i| base[i] + spread * offset[i] + 2.0 * PI * turns[i] as f64);
+            let want = nearest_branch(&sols, &prev).map(|v| v.map(f64::to_bits));
+            prop_assert_eq!(robot.ik_continue(&pose, &prev).map(|v| v.map(f64::to_bits)), want);
         }
     }
 }
