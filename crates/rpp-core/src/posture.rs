@@ -5,7 +5,9 @@
 
 use crate::pose::{rpy_to_rotation, wrap_angle};
 use nalgebra::UnitQuaternion;
+use std::collections::HashMap;
 use std::f64::consts::PI;
+use std::sync::{Arc, Mutex};
 
 /// One posture increment `(ix, iy, iz)` in units of `180°/n`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -108,7 +110,7 @@ pub struct CandidateGroups<'a> {
 /// minutes, for the 373,248 increments of `posture_step_deg = 5`). The test itself is unchanged.
 #[derive(Default)]
 struct Seen {
-    cells: std::collections::HashMap<[i64; 4], Vec<UnitQuaternion<f64>>>,
+    cells: HashMap<[i64; 4], Vec<UnitQuaternion<f64>>>,
 }
 
 impl Seen {
@@ -162,33 +164,109 @@ impl Iterator for CandidateGroups<'_> {
     type Item = Vec<Candidate>;
 
     fn next(&mut self) -> Option<Vec<Candidate>> {
-        while self.next < self.increments.len() {
-            let m = self.increments[self.next].m();
-            let mut group = Vec::new();
-            while self.next < self.increments.len() && self.increments[self.next].m() == m {
-                let inc = self.increments[self.next];
-                self.next += 1;
-                let d = inc.delta(self.n);
-                let p = self.prev_rpy;
-                let rpy = [wrap_angle(p[0] + d[0]), wrap_angle(p[1] + d[1]), wrap_angle(p[2] + d[2])];
-                let rotation = UnitQuaternion::from_rotation_matrix(&rpy_to_rotation(rpy));
-                if self.seen.contains(&rotation) {
-                    continue;
-                }
-                self.seen.insert(rotation);
-                group.push(Candidate { increment: inc, rpy, rotation });
+        next_group(self.prev_rpy, self.increments, self.n, &mut self.next, &mut self.seen)
+    }
+}
+
+/// The next non-empty M group after increment `*next` (advanced past it), aliases of earlier
+/// candidates (in `seen`) removed.
+fn next_group(
+    prev_rpy: [f64; 3],
+    increments: &[Increment],
+    n: usize,
+    next: &mut usize,
+    seen: &mut Seen,
+) -> Option<Vec<Candidate>> {
+    while *next < increments.len() {
+        let m = increments[*next].m();
+        let mut group = Vec::new();
+        while *next < increments.len() && increments[*next].m() == m {
+            let inc = increments[*next];
+            *next += 1;
+            let d = inc.delta(n);
+            let p = prev_rpy;
+            let rpy = [wrap_angle(p[0] + d[0]), wrap_angle(p[1] + d[1]), wrap_angle(p[2] + d[2])];
+            let rotation = UnitQuaternion::from_rotation_matrix(&rpy_to_rotation(rpy));
+            if seen.contains(&rotation) {
+                continue;
             }
-            if !group.is_empty() {
-                return Some(group);
+            seen.insert(rotation);
+            group.push(Candidate { increment: inc, rpy, rotation });
+        }
+        if !group.is_empty() {
+            return Some(group);
+        }
+    }
+    None
+}
+
+/// [`CandidateGroups`] remembered per predecessor orientation (its exact bits), for a planner
+/// that asks the same node's groups again and again: from every first configuration, and after
+/// every alternation. Groups are still generated lazily, one M at a time, so a fine posture step
+/// (hundreds of thousands of increments) costs only the groups some node asked for.
+pub(crate) struct GroupCache {
+    increments: Vec<Increment>,
+    n: usize,
+    per_rpy: Mutex<HashMap<[u64; 3], Arc<Mutex<Groups>>>>,
+}
+
+/// The groups of one predecessor orientation generated so far, and where generation stopped.
+#[derive(Default)]
+struct Groups {
+    done: Vec<Arc<[Candidate]>>,
+    next: usize,
+    seen: Seen,
+    exhausted: bool,
+}
+
+impl GroupCache {
+    /// A cache over `increments` (ordered by M) of the posture step 180°/n.
+    pub(crate) fn new(increments: Vec<Increment>, n: usize) -> Self {
+        GroupCache { increments, n, per_rpy: Mutex::new(HashMap::new()) }
+    }
+
+    /// The `index`-th group of [`CandidateGroups::new`]`(prev_rpy, increments, n)`, or `None` past
+    /// the last.
+    pub(crate) fn group(&self, prev_rpy: [f64; 3], index: usize) -> Option<Arc<[Candidate]>> {
+        let entry = {
+            let mut map = self.per_rpy.lock().unwrap_or_else(|e| e.into_inner());
+            map.entry(prev_rpy.map(f64::to_bits)).or_default().clone()
+        };
+        let mut g = entry.lock().unwrap_or_else(|e| e.into_inner());
+        while g.done.len() <= index && !g.exhausted {
+            let Groups { next, seen, .. } = &mut *g;
+            match next_group(prev_rpy, &self.increments, self.n, next, seen) {
+                Some(group) => g.done.push(group.into()),
+                None => g.exhausted = true,
             }
         }
-        None
+        g.done.get(index).cloned()
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn group_cache_gives_the_generator_s_groups_in_any_order() {
+        for (n, order) in
+            [(4, CandidateOrder::Symmetric), (2, CandidateOrder::Symmetric), (3, CandidateOrder::Lexicographic)]
+        {
+            let incs = increments(n, order);
+            let cache = GroupCache::new(incs.clone(), n);
+            for rpy in [[0.0, 0.0, 0.0], [0.75, 0.14, 0.37], [PI, -PI / 2.0, 0.1]] {
+                let want: Vec<Vec<Candidate>> = CandidateGroups::new(rpy, &incs, n).collect();
+                // Ask a late group first, then all of them, then past the end.
+                let late = want.len() / 2;
+                assert_eq!(cache.group(rpy, late).as_deref(), Some(want[late].as_slice()));
+                for (g, group) in want.iter().enumerate() {
+                    assert_eq!(cache.group(rpy, g).as_deref(), Some(group.as_slice()), "n = {n}, group {g}");
+                }
+                assert!(cache.group(rpy, want.len()).is_none());
+            }
+        }
+    }
 
     fn names(v: &[Increment]) -> Vec<[i32; 3]> {
         v.iter().map(|c| c.0).collect()

@@ -34,7 +34,7 @@ use crate::error::{Result, RppError};
 use crate::motion::MotionParams;
 use crate::plan::{clean, BlockedNode, FailureKind, Metrics, Outcome, Phase2Metrics, PlanFailure};
 use crate::pose::pose_from_xyz_rpy;
-use crate::posture::{candidates, increments, Candidate, Increment};
+use crate::posture::{candidates, increments, Candidate, GroupCache, Increment};
 use crate::problem::Problem;
 use crate::search::dyna_q::EpisodeStats;
 use crate::search::{astar, BlockedStates, LatticePath, Mask, Phase1Error, Phase1Problem};
@@ -247,6 +247,8 @@ pub(crate) struct Context<'p> {
     /// n of the posture step 180°/n.
     n: usize,
     increments: Vec<Increment>,
+    /// Greedy Phase 2's candidate groups per predecessor orientation, generated once.
+    groups: GroupCache,
     direction: Direction,
     cache: StaticCache,
     /// Global Phase 2 only (None with greedy): the posture grid from the reference and its M table.
@@ -295,6 +297,7 @@ impl<'p> Context<'p> {
             motion: MotionParams::from_config(p),
             n,
             increments: increments(n, direction.order),
+            groups: GroupCache::new(increments(n, direction.order), n),
             cache: StaticCache::new(problem.lattice().len() + 2, n, direction.reference),
             orientations: (p.phase2 == Phase2Kind::Global)
                 .then(|| Orientations::new(direction.reference, &increments(n, direction.order), n)),

@@ -7,7 +7,7 @@ use super::{Context, Stage};
 use crate::config::{Interpolation, Selection};
 use crate::motion::{cartesian_motion_from_valid, joint_motion, Rejection};
 use crate::pose::pose_from_xyz_rpy;
-use crate::posture::{Candidate, CandidateGroups};
+use crate::posture::Candidate;
 use crate::robot::Robot;
 use nalgebra::{Isometry3, Translation3};
 use rayon::prelude::*;
@@ -187,7 +187,7 @@ impl Context<'_> {
             let prev_pose = pose_from_xyz_rpy(positions[t - 1], prev.rpy);
             let mut reasons = Reasons::new();
             let mut chosen: Option<Chosen> = None;
-            for group in CandidateGroups::new(prev.rpy, &self.increments, self.n) {
+            for group in (0..).map_while(|g| self.groups.group(prev.rpy, g)) {
                 // A cancelled plan fails here; `plan_with` discards the failure.
                 if self.cancelled() {
                     return Err(Phase2Fail { depth: t, reasons });
