@@ -249,6 +249,8 @@ pub(crate) struct Context<'p> {
     increments: Vec<Increment>,
     /// Greedy Phase 2's candidate groups per predecessor orientation, generated once.
     groups: GroupCache,
+    /// Greedy Phase 2's decisions per first configuration on the last path, for the next one.
+    greedy_memo: phase2::GreedyMemo,
     direction: Direction,
     cache: StaticCache,
     /// Global Phase 2 only (None with greedy): the posture grid from the reference and its M table.
@@ -298,6 +300,7 @@ impl<'p> Context<'p> {
             n,
             increments: increments(n, direction.order),
             groups: GroupCache::new(increments(n, direction.order), n),
+            greedy_memo: phase2::GreedyMemo::default(),
             cache: StaticCache::new(problem.lattice().len() + 2, n, direction.reference),
             orientations: (p.phase2 == Phase2Kind::Global)
                 .then(|| Orientations::new(direction.reference, &increments(n, direction.order), n)),

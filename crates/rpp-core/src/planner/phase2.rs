@@ -182,7 +182,26 @@ impl Context<'_> {
         let mut nodes = vec![Placed { rpy: rpy0, q: q0 }];
         let mut segments = Vec::with_capacity(positions.len());
         let mut cost = 0.0;
+        // What this first configuration did on an earlier path with the same first nodes.
+        let mut memo = self.greedy_memo.take(&q0, keys, positions);
         for t in 1..positions.len() {
+            if let Some(step) = memo.reuse(t, keys, positions) {
+                match step {
+                    Ok((placed, samples, step_cost)) => {
+                        nodes.push(placed.clone());
+                        segments.push(samples.clone());
+                        cost += step_cost;
+                        self.reporter.advance(Stage::Phase2, 1);
+                        continue;
+                    }
+                    Err(reasons) => {
+                        let reasons = reasons.clone();
+                        self.reporter.advance(Stage::Phase2, positions.len() - t);
+                        self.greedy_memo.put(q0, memo, keys, positions);
+                        return Err(Phase2Fail { depth: t, reasons });
+                    }
+                }
+            }
             let prev = nodes[t - 1].clone();
             let prev_pose = pose_from_xyz_rpy(positions[t - 1], prev.rpy);
             let mut reasons = Reasons::new();
@@ -225,13 +244,23 @@ impl Context<'_> {
                     break;
                 }
             }
+            // A cancelled evaluation is incomplete: it is not remembered.
+            let cancelled = self.cancelled();
             match chosen {
                 Some((c, q, samples, step_cost)) => {
-                    nodes.push(Placed { rpy: c.rpy, q });
+                    let placed = Placed { rpy: c.rpy, q };
+                    if !cancelled {
+                        memo.record(t, Ok((placed.clone(), samples.clone(), step_cost)));
+                    }
+                    nodes.push(placed);
                     segments.push(samples);
                     cost += step_cost;
                 }
                 None => {
+                    if !cancelled {
+                        memo.record(t, Err(reasons.clone()));
+                        self.greedy_memo.put(q0, memo, keys, positions);
+                    }
                     // The nodes this first configuration will not reach count as done.
                     self.reporter.advance(Stage::Phase2, positions.len() - t);
                     return Err(Phase2Fail { depth: t, reasons });
@@ -239,7 +268,80 @@ impl Context<'_> {
             }
             self.reporter.advance(Stage::Phase2, 1);
         }
+        self.greedy_memo.put(q0, memo, keys, positions);
         Ok(Phase2Ok { nodes, segments, cost })
+    }
+}
+
+/// What greedy Phase 2 placed at one node (or why nothing could be placed there).
+type MemoStep = std::result::Result<(Placed, Vec<[f64; 6]>, f64), Reasons>;
+
+/// One first configuration's greedy run on the last path it was run on: the path's node keys
+/// and positions (bits), and what was decided at each node reached.
+#[derive(Default)]
+pub(crate) struct GreedyRun {
+    keys: Vec<usize>,
+    positions: Vec<[u64; 3]>,
+    /// `steps[t - 1]`: node t.
+    steps: Vec<MemoStep>,
+    /// The new path has matched the remembered one so far.
+    live: bool,
+}
+
+impl GreedyRun {
+    /// The decision at node `t` (asked for t = 1, 2, … in turn) if the path's nodes `0..=t` are
+    /// those of the remembered run: node t's placement is a function of node t-1's placement
+    /// and the two nodes alone, so by induction it is the same. The first different node ends
+    /// the reuse, and what the old run decided from there on is forgotten.
+    fn reuse(&mut self, t: usize, keys: &[usize], positions: &[[f64; 3]]) -> Option<&MemoStep> {
+        if self.live
+            && (self.keys.get(t) != Some(&keys[t])
+                || self.positions.get(t) != Some(&positions[t].map(f64::to_bits))
+                || self.steps.len() < t)
+        {
+            self.live = false;
+            self.steps.truncate(t - 1);
+        }
+        if self.live {
+            self.steps.get(t - 1)
+        } else {
+            None
+        }
+    }
+
+    /// Remembers the decision at node `t`, reached along the new path.
+    fn record(&mut self, t: usize, step: MemoStep) {
+        debug_assert!(!self.live && self.steps.len() == t - 1);
+        self.steps.push(step);
+    }
+}
+
+/// [`GreedyRun`]s per first configuration (its exact bits), kept across alternations: the next
+/// Phase-1 path usually starts with the same nodes (only a node near the failing one is blocked),
+/// and greedy placed those already.
+#[derive(Default)]
+pub(crate) struct GreedyMemo {
+    runs: std::sync::Mutex<std::collections::HashMap<[u64; 6], GreedyRun>>,
+}
+
+impl GreedyMemo {
+    /// The run of `q0` (taken out: a concurrent run of an equal configuration starts afresh),
+    /// ready to be compared with a path whose first node is `keys[0]` at `positions[0]`.
+    fn take(&self, q0: &[f64; 6], keys: &[usize], positions: &[[f64; 3]]) -> GreedyRun {
+        let mut run =
+            self.runs.lock().unwrap_or_else(|e| e.into_inner()).remove(&q0.map(f64::to_bits)).unwrap_or_default();
+        run.live = run.keys.first() == Some(&keys[0]) && run.positions.first() == Some(&positions[0].map(f64::to_bits));
+        if !run.live {
+            run.steps.clear();
+        }
+        run
+    }
+
+    /// Puts back the run of `q0`, now on the path `keys`, `positions`.
+    fn put(&self, q0: [f64; 6], mut run: GreedyRun, keys: &[usize], positions: &[[f64; 3]]) {
+        run.keys = keys.to_vec();
+        run.positions = positions.iter().map(|p| p.map(f64::to_bits)).collect();
+        self.runs.lock().unwrap_or_else(|e| e.into_inner()).insert(q0.map(f64::to_bits), run);
     }
 }
 
@@ -278,4 +380,44 @@ pub(crate) fn deepest(fails: Vec<Phase2Fail>) -> Phase2Fail {
         }
     }
     out.expect("at least one first configuration was tried")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::Problem;
+    use crate::scene::Scene;
+
+    /// Greedy on a path after other paths (the memo of earlier decisions in use) decides exactly
+    /// what a fresh planner decides on it alone: exp3's paths of its three A* alternations, which
+    /// share their first five and two nodes, each path again, and one sharing nothing.
+    #[test]
+    fn greedy_after_earlier_paths_equals_greedy_alone() {
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes/exp3.toml");
+        let problem = Problem::new(Scene::from_toml_file(path).expect("exp3 loads")).expect("exp3 is valid");
+        let lattice = problem.lattice();
+        let paths: [&[usize]; 5] = [
+            &[456, 577, 686, 796, 906, 1016, 1127],
+            &[456, 577, 686, 796, 906, 1017, 1127],
+            &[456, 577, 688, 798, 908, 1018, 1127],
+            &[456, 577, 686, 796, 906, 1016, 1127],
+            &[455, 565, 675, 785, 896, 1006, 1127],
+        ];
+        let run = |ctx: &Context<'_>, states: &[usize]| {
+            let d = &ctx.direction;
+            let (mut first, _) = ctx.validity.valid_configs(&pose_from_xyz_rpy(d.fixed.position, d.reference));
+            d.order_first_configs(problem.robot(), &mut first);
+            let positions: Vec<[f64; 3]> = states.iter().map(|&s| lattice.point(s)).collect();
+            format!("{:?}", ctx.place_greedy(states, &positions, &first).map(|ok| (ok.nodes, ok.segments, ok.cost)))
+        };
+        let shared = Context::new(&problem, None);
+        let mut outcomes = Vec::new();
+        for states in paths {
+            let alone = run(&Context::new(&problem, None), states);
+            assert_eq!(run(&shared, states), alone, "path {states:?}");
+            outcomes.push(alone);
+        }
+        // The paths are not all alike: the memo had successes and failures to reuse.
+        assert!(outcomes.iter().any(|o| o.starts_with("Ok")) && outcomes.iter().any(|o| o.starts_with("Err")));
+    }
 }
