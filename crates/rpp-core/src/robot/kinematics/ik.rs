@@ -526,6 +526,7 @@ impl Robot {
         // No chain of these links reaches farther than the sum of their lengths; beyond it the
         // closed form would only turn lost digits (a 1e80 m pose) into NaN or wrong angles.
         let reach: f64 = l.iter().map(|k| k.a.abs() + k.d.abs()).sum();
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN norm is out of reach too
         if !(wp.norm() <= reach * (1.0 + 1e-9) + 1e-9) {
             return None;
         }
