@@ -80,7 +80,7 @@ pub(crate) struct Plane<'a> {
     fallbacks: usize,
     steps: usize,
     /// The last `(segment, s, f', f'')` evaluated (see [`Plane::derivs`]).
-    memo: Cell<Option<(usize, f64, Q, Q)>>,
+    memo: Cell<Option<(usize, f64, Q, Q, Q)>>,
 }
 
 impl<'a> Plane<'a> {
@@ -92,32 +92,33 @@ impl<'a> Plane<'a> {
         &self.path.segments[k]
     }
 
-    /// `(f'(s), f''(s))` on segment `k`, remembering the last evaluation: an integration step
-    /// asks for the same point several times (bounds, corrector, limit curve, the next step's
-    /// start), and on an arc each evaluation costs a `sin_cos`. Bit-identical to
-    /// [`Segment::derivs`].
-    fn derivs(&self, k: usize, s: f64) -> (Q, Q) {
-        if let Some((mk, ms, d1, d2)) = self.memo.get() {
+    /// `(f'(s), f''(s))` on segment `k` and the weights `q̈maxᵢ / |f'ᵢ|` of both limit tests (the
+    /// bounds and the acceleration limit curve divide by the same `|f'ᵢ|` at the same point),
+    /// remembering the last evaluation: an integration step asks for the same point several times
+    /// (bounds, corrector, limit curve, the next step's start), and on an arc each evaluation
+    /// costs a `sin_cos`. Bit-identical to [`Segment::derivs`] and the divisions it replaces.
+    fn derivs(&self, k: usize, s: f64) -> (Q, Q, Q) {
+        if let Some((mk, ms, d1, d2, w)) = self.memo.get() {
             if mk == k && ms.to_bits() == s.to_bits() {
-                return (d1, d2);
+                return (d1, d2, w);
             }
         }
         let (d1, d2) = self.seg(k).derivs(s);
-        self.memo.set(Some((k, s, d1, d2)));
-        (d1, d2)
+        let w: Q = std::array::from_fn(|j| self.amax[j] / d1[j].abs());
+        self.memo.set(Some((k, s, d1, d2, w)));
+        (d1, d2, w)
     }
 
     /// `(s̈_min, s̈_max)` at `(s, ṡ)` on segment `k` (§IV-B, the joint-wise intervals intersected).
     fn acc_bounds(&self, k: usize, s: f64, v: f64) -> (f64, f64) {
-        let (d1, d2) = self.derivs(k, s);
+        let (d1, d2, w) = self.derivs(k, s);
         let v2 = v * v;
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for j in 0..6 {
             if d1[j].abs() > ZERO_DERIV {
                 let c = -d2[j] * v2 / d1[j];
-                let w = self.amax[j] / d1[j].abs();
-                lo = lo.max(c - w);
-                hi = hi.min(c + w);
+                lo = lo.max(c - w[j]);
+                hi = hi.min(c + w[j]);
             }
         }
         (lo, hi)
@@ -127,7 +128,7 @@ impl<'a> Plane<'a> {
     /// `s̈_min ≤ s̈_max`, i.e. the minimum over joint pairs `i < j` of
     /// `√((q̈maxᵢ/|f'ᵢ| + q̈maxⱼ/|f'ⱼ|) / |f''ᵢ/f'ᵢ − f''ⱼ/f'ⱼ|)` and, for joints with `f'ᵢ = 0`,
     /// of `√(q̈maxᵢ / |f''ᵢ|)`, from `f'(s)`, `f''(s)`. Infinite on a straight segment (`f'' = 0`).
-    fn alc_of(&self, d1: &Q, d2: &Q) -> f64 {
+    fn alc_of(&self, d1: &Q, d2: &Q, weights: &Q) -> f64 {
         // The minimum is taken over the squares and one square root taken at the end: √ is
         // monotone and correctly rounded, so this is the minimum of the roots.
         // The ratios f''ᵢ/f'ᵢ and weights q̈maxᵢ/|f'ᵢ| are computed once per joint.
@@ -139,7 +140,7 @@ impl<'a> Plane<'a> {
             if d1[i].abs() > ZERO_DERIV {
                 moving[i] = true;
                 r[i] = d2[i] / d1[i];
-                w[i] = self.amax[i] / d1[i].abs();
+                w[i] = weights[i];
             } else if d2[i] != 0.0 {
                 m2 = m2.min(self.amax[i] / d2[i].abs());
             }
@@ -175,10 +176,10 @@ impl<'a> Plane<'a> {
 
     /// The limit curve `min(ṡ_max_acc, ṡ_max_vel)` on segment `k`.
     fn mvc(&self, k: usize, s: f64) -> f64 {
-        let (d1, d2) = self.derivs(k, s);
+        let (d1, d2, w) = self.derivs(k, s);
         match self.seg(k).shape {
             Shape::Line { .. } => self.vlc_of(&d1),
-            Shape::Arc { .. } => self.alc_of(&d1, &d2).min(self.vlc_of(&d1)),
+            Shape::Arc { .. } => self.alc_of(&d1, &d2, &w).min(self.vlc_of(&d1)),
         }
     }
 
