@@ -87,6 +87,14 @@ pub(crate) const MAX_RESCUES: usize = 1;
 /// vertices, so 2.5·10⁹ edges per pair of nodes.
 pub(crate) const MAX_GRAPH_PAIRS: u64 = 50_000_000;
 
+/// Vertices a layer is built to before the size limit is tested on what is known: two such
+/// layers alone exceed [`MAX_GRAPH_PAIRS`] (8192² = 6.7·10⁷), and the paper's layers stay below
+/// (exp3: 16,554 vertices over 7 nodes).
+const LAYER_CAP: usize = 8192;
+
+/// Orientations whose vertices are computed (in parallel) between two tests of [`LAYER_CAP`].
+const LAYER_CHUNK: usize = 32;
+
 /// [`LazyOptions`] of the planner's searches: the batch and the budgets (`None`: unbounded).
 fn budgeted(pairs: u64, budget: Option<(usize, u64)>) -> LazyOptions {
     LazyOptions {
@@ -483,24 +491,43 @@ fn cost_row_portable(
 impl<'p> Context<'p> {
     /// The vertices of the node keyed `state` at `point` (layers ≥ 1), computed once per plan.
     fn node_layer(&self, state: usize, point: [f64; 3]) -> Arc<NodeLayer> {
+        match self.node_layer_capped(state, point, usize::MAX) {
+            Ok(layer) => layer,
+            Err(_) => unreachable!("no layer has more than usize::MAX vertices"),
+        }
+    }
+
+    /// [`Context::node_layer`], or `Err(n)` as soon as more than `cap` vertices are found (`n >
+    /// cap` of them so far: a lower bound on the layer's size, which is not cached). The
+    /// orientations are taken a chunk at a time, in order, so where it stops does not depend on
+    /// the threads.
+    fn node_layer_capped(&self, state: usize, point: [f64; 3], cap: usize) -> Result<Arc<NodeLayer>, usize> {
         if let Some(l) = self.global.layers.lock().expect("layer cache").get(&state) {
-            return l.clone();
+            return Ok(l.clone());
         }
         let robot = self.validity.robot();
         let eps = self.problem.scene().planner.singularity_eps;
         let orientations = self.orientations.as_ref().expect("global Phase 2 has its orientations");
-        let per: Vec<Vec<[f64; 6]>> = orientations
-            .list
-            .par_iter()
-            .map(|c| {
-                robot
-                    .ik(&pose_at(point, c))
-                    .into_iter()
-                    .map(|s| s.q)
-                    .filter(|q| check_configuration(self.validity.checker(), q, eps).is_ok())
-                    .collect()
-            })
-            .collect();
+        let mut per: Vec<Vec<[f64; 6]>> = Vec::with_capacity(orientations.list.len());
+        let mut found = 0usize;
+        for chunk in orientations.list.chunks(LAYER_CHUNK) {
+            let part: Vec<Vec<[f64; 6]>> = chunk
+                .par_iter()
+                .map(|c| {
+                    robot
+                        .ik(&pose_at(point, c))
+                        .into_iter()
+                        .map(|s| s.q)
+                        .filter(|q| check_configuration(self.validity.checker(), q, eps).is_ok())
+                        .collect()
+                })
+                .collect();
+            found += part.iter().map(Vec::len).sum::<usize>();
+            if found > cap {
+                return Err(found);
+            }
+            per.extend(part);
+        }
         let (mut orientation, mut q) = (Vec::new(), Vec::new());
         for (o, qs) in per.into_iter().enumerate() {
             for x in qs {
@@ -509,7 +536,7 @@ impl<'p> Context<'p> {
             }
         }
         let layer = Arc::new(NodeLayer::new(orientation, q));
-        self.global.layers.lock().expect("layer cache").entry(state).or_insert(layer).clone()
+        Ok(self.global.layers.lock().expect("layer cache").entry(state).or_insert(layer).clone())
     }
 
     /// The static reasons of a node without vertices: every orientation's rejected IK solutions.
@@ -530,16 +557,35 @@ impl<'p> Context<'p> {
         max_pairs: Option<u64>,
     ) -> Option<PathGraph<'a, 'p>> {
         let orientations = self.orientations.as_ref().expect("global Phase 2 has its orientations");
-        let mut layers = vec![Arc::new(NodeLayer::new(vec![0; first_configs.len()], first_configs.to_vec()))];
+        let first = Arc::new(NodeLayer::new(vec![0; first_configs.len()], first_configs.to_vec()));
+        // Layers are built up to LAYER_CAP vertices first: the graph is too large as soon as the
+        // edges between what is known of the layers exceed the limit (a UR5 trips on two partial
+        // layers instead of two whole ones, ~50,000 vertices each). Only then are the layers
+        // completed; the decision is the one the whole layers give, since the count only grows.
+        let cap = if max_pairs.is_some() { LAYER_CAP } else { usize::MAX };
+        let mut known: Vec<Result<Arc<NodeLayer>, usize>> = vec![Ok(first)];
+        let size = |l: &Result<Arc<NodeLayer>, usize>| match l {
+            Ok(layer) => layer.q.len(),
+            Err(lower) => *lower,
+        };
         let mut pairs = 0u64;
         for k in 1..states.len() {
-            let layer = self.node_layer(states[k], positions[k]);
+            let layer = self.node_layer_capped(states[k], positions[k], cap);
             self.reporter.advance(super::Stage::Phase2, 1);
-            pairs = pairs.saturating_add((layers[k - 1].q.len() * layer.q.len()) as u64);
+            pairs = pairs.saturating_add((size(&known[k - 1]) * size(&layer)) as u64);
             if max_pairs.is_some_and(|max| pairs > max) {
                 return None;
             }
-            layers.push(layer);
+            known.push(layer);
+        }
+        let layers: Vec<Arc<NodeLayer>> = known
+            .into_iter()
+            .enumerate()
+            .map(|(k, l)| l.unwrap_or_else(|_| self.node_layer(states[k], positions[k])))
+            .collect();
+        let pairs = layers.windows(2).map(|w| (w[0].q.len() * w[1].q.len()) as u64).fold(0u64, u64::saturating_add);
+        if max_pairs.is_some_and(|max| pairs > max) {
+            return None;
         }
         Some(PathGraph {
             ctx: self,
@@ -674,6 +720,45 @@ impl<'p> Context<'p> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Layers built only up to LAYER_CAP vertices decide the size limit as the whole layers do,
+    /// and a graph within it is the one the whole layers give: the UR5 cell (over the limit) and
+    /// exp3 (within it), on four lattice nodes of their plans.
+    #[test]
+    fn capped_layers_decide_the_size_limit_as_whole_layers_do() {
+        use crate::pose::pose_from_xyz_rpy;
+        use crate::problem::Problem;
+        use crate::scene::Scene;
+        for (name, over) in [("ur5_pedestal", true), ("exp3", false)] {
+            let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../scenes/{name}.toml"));
+            let mut scene = Scene::from_toml_file(path).expect("scene loads");
+            scene.planner.phase2 = crate::config::Phase2Kind::Global;
+            let problem = Problem::new(scene).expect("scene is valid");
+            let lattice = problem.lattice();
+            // Four lattice nodes of the scene's own plan.
+            let plan = crate::planner::plan(&problem).expect("plans").into_result().expect("plans");
+            let mut states: Vec<usize> = plan.nodes.iter().filter_map(|n| lattice.index_of(n.position)).collect();
+            states.truncate(4);
+            let positions: Vec<[f64; 3]> = states.iter().map(|&s| lattice.point(s)).collect();
+            let pairs_of = |limit: Option<u64>| {
+                let ctx = Context::new(&problem, None);
+                let d = &ctx.direction;
+                let (first, _) = ctx.validity.valid_configs(&pose_from_xyz_rpy(d.fixed.position, d.reference));
+                ctx.path_graph(&states, &positions, &first, limit)
+                    .map(|g| (g.pairs, g.layers.iter().map(|l| l.q.clone()).collect::<Vec<_>>()))
+            };
+            let (whole, whole_layers) = pairs_of(None).expect("no limit, a graph");
+            assert_eq!(whole > MAX_GRAPH_PAIRS, over, "{name}: {whole} pairs");
+            match pairs_of(Some(MAX_GRAPH_PAIRS)) {
+                None => assert!(over, "{name}"),
+                Some((pairs, layers)) => {
+                    assert!(!over, "{name}");
+                    assert_eq!(pairs, whole);
+                    assert!(layers == whole_layers, "{name}: the same vertices");
+                }
+            }
+        }
+    }
 
     /// The vector row, the scalar row and `Robot::weighted_distance` + posture agree bit for bit,
     /// on rows of every length around the lane width (the remainder path included).
