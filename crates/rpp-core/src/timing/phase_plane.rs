@@ -11,6 +11,7 @@
 //! jumps.
 
 use super::path::{Path, Segment, Shape, Q};
+use rayon::prelude::*;
 use std::cell::Cell;
 
 /// `|f'ᵢ|` at or below this counts as zero (the joint does not move along the path there; it is
@@ -277,44 +278,55 @@ impl<'a> Plane<'a> {
                 out.push(sw);
             }
         }
-        for (k, seg) in segs.iter().enumerate() {
-            let Shape::Arc { radius, .. } = seg.shape else { continue };
-            let angle = seg.len / radius;
-            let n = ((angle / 0.02).ceil() as usize).clamp(4, 256);
-            let g = |s: f64| {
-                let v = self.mvc(k, s);
-                let (lo, _) = self.acc_bounds(k, s, v);
-                lo / v - self.mvc_slope(k, s)
-            };
-            let at = |i: usize| seg.s0 + seg.len * (i as f64) / (n as f64);
-            let mut prev = g(at(0));
-            for i in 1..=n {
-                let cur = g(at(i));
-                if prev > 0.0 && cur <= 0.0 {
-                    let (mut a, mut b) = (at(i - 1), at(i));
-                    for _ in 0..60 {
-                        if b - a <= 1e-12 * seg.len {
-                            break;
+        // The arcs are scanned in parallel, each with a plane of its own (the memo of the last
+        // evaluated point is per plane), their points kept in segment order.
+        let (path, vmax, amax, dt) = (self.path, self.vmax, self.amax, self.dt);
+        let arcs: Vec<Vec<Switch>> = segs
+            .par_iter()
+            .enumerate()
+            .map(|(k, seg)| {
+                let mut found = Vec::new();
+                let Shape::Arc { radius, .. } = seg.shape else { return found };
+                let plane = Plane::new(path, vmax, amax, dt);
+                let angle = seg.len / radius;
+                let n = ((angle / 0.02).ceil() as usize).clamp(4, 256);
+                let g = |s: f64| {
+                    let v = plane.mvc(k, s);
+                    let (lo, _) = plane.acc_bounds(k, s, v);
+                    lo / v - plane.mvc_slope(k, s)
+                };
+                let at = |i: usize| seg.s0 + seg.len * (i as f64) / (n as f64);
+                let mut prev = g(at(0));
+                for i in 1..=n {
+                    let cur = g(at(i));
+                    if prev > 0.0 && cur <= 0.0 {
+                        let (mut a, mut b) = (at(i - 1), at(i));
+                        for _ in 0..60 {
+                            if b - a <= 1e-12 * seg.len {
+                                break;
+                            }
+                            let m = 0.5 * (a + b);
+                            if g(m) > 0.0 {
+                                a = m;
+                            } else {
+                                b = m;
+                            }
                         }
-                        let m = 0.5 * (a + b);
-                        if g(m) > 0.0 {
-                            a = m;
-                        } else {
-                            b = m;
+                        if b > seg.s0 && b < seg.end() {
+                            // A tangent point (or a kink) by construction: g changes sign across
+                            // [a, b]. Backward with s̈_min, forward along the curve.
+                            let v = plane.mvc(k, b);
+                            let (lo, hi) = plane.acc_bounds(k, b, v);
+                            let follow = (plane.mvc_slope(k, b) * v).max(lo.min(hi)).min(hi);
+                            found.push(Switch { s: b, v, acc_before: lo.min(hi), acc_after: follow });
                         }
                     }
-                    if b > seg.s0 && b < seg.end() {
-                        // A tangent point (or a kink) by construction: g changes sign across
-                        // [a, b]. Backward with s̈_min, forward along the curve.
-                        let v = self.mvc(k, b);
-                        let (lo, hi) = self.acc_bounds(k, b, v);
-                        let follow = (self.mvc_slope(k, b) * v).max(lo.min(hi)).min(hi);
-                        out.push(Switch { s: b, v, acc_before: lo.min(hi), acc_after: follow });
-                    }
+                    prev = cur;
                 }
-                prev = cur;
-            }
-        }
+                found
+            })
+            .collect();
+        out.extend(arcs.into_iter().flatten());
         out.retain(|p| p.s.is_finite() && p.v.is_finite() && p.acc_before.is_finite() && p.acc_after.is_finite());
         out.sort_by(|a, b| a.s.total_cmp(&b.s));
         out
