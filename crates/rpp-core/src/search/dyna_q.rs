@@ -175,23 +175,26 @@ impl Env {
     }
 }
 
-/// Uniform draws from `0..n` (`0 < n <= u32::MAX`) for a whole planning batch: `words` is filled
-/// from the RNG in one call (cheaper per word than word-by-word, and it leaves the update loop free
-/// of RNG calls), then each word becomes an index by Lemire's multiply-and-reject, which is exact
-/// (no modulo bias); a rejected word (probability below `n / 2^32`) is redrawn word by word.
+/// Lemire's multiply-and-reject for a draw from `0..n` (`0 < n`): the index for the word `w`,
+/// exact (no modulo bias); a rejected word (probability below `n / 2^32`) is redrawn from `rng`.
 #[inline(always)]
-fn draw_indices(rng: &mut ChaCha8Rng, n: u32, words: &mut [u32]) {
-    rng.fill(words);
-    for w in words.iter_mut() {
-        let mut m = *w as u64 * n as u64;
-        if (m as u32) < n {
-            let threshold = n.wrapping_neg() % n;
-            while (m as u32) < threshold {
-                m = rng.next_u32() as u64 * n as u64;
-            }
-        }
-        *w = (m >> 32) as u32;
+fn lemire(rng: &mut ChaCha8Rng, n: u32, w: u32) -> usize {
+    let m = w as u64 * n as u64;
+    if (m as u32) < n {
+        return lemire_slow(rng, n, m);
     }
+    (m >> 32) as usize
+}
+
+/// [`lemire`]'s rare path: the low half of `m` is below `n`, so the word may be rejected.
+#[cold]
+#[inline(never)]
+fn lemire_slow(rng: &mut ChaCha8Rng, n: u32, mut m: u64) -> usize {
+    let threshold = n.wrapping_neg() % n;
+    while (m as u32) < threshold {
+        m = rng.next_u32() as u64 * n as u64;
+    }
+    (m >> 32) as usize
 }
 
 /// The Q-table (flat, `s * 26 + a`) and each row's maximum, kept exact so `max_a Q(s', a)` and
@@ -219,11 +222,31 @@ impl QTable {
         self.q[sa] = new;
         let m = self.vmax[s];
         // Branch-free in the common case: which way `new` compares to the row maximum is a coin
-        // flip for the predictor; only a drop of the maximum itself (rare) needs the scan.
+        // flip for the predictor, and so is whether `old` was the maximum (about one update in
+        // eight on the paper's scenes). Only their conjunction, a drop of the maximum itself
+        // (about one update in 10^4), branches: `old == m && new < m` is tested as `lo < m`
+        // with a select, which the compiler keeps branch-free where it splits `&&` (and `&`)
+        // into two branches. (`inf < m` is false for every `m`, NaN included.)
         self.vmax[s] = if new > m { new } else { m };
-        if old == m && new < m {
+        let lo = if old == m { new } else { f64::INFINITY };
+        if lo < m {
             // The maximum may have dropped.
             self.vmax[s] = self.q[s * NA..s * NA + NA].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        }
+    }
+
+    /// One planning batch: for each word of `words` in order, a pair drawn uniformly from
+    /// `model` (by [`lemire`]) and its simulated update. Drawing each index just before its
+    /// update makes the same RNG calls in the same order as drawing all indices first (updates
+    /// do not touch the RNG) and picks the same pairs (the model does not change in a batch).
+    ///
+    /// Kept out of line: in a small function the constants and table bases stay in registers.
+    #[inline(never)]
+    fn plan_batch(&mut self, env: &Env, model: &[u64], words: &[u32], rng: &mut ChaCha8Rng, alpha: f64, gamma: f64) {
+        let n = model.len() as u32;
+        for &w in words {
+            let m = model[lemire(rng, n, w)];
+            self.update_with(env, m as u32 as usize, (m >> 32) as u32, alpha, gamma);
         }
     }
 
@@ -411,11 +434,9 @@ pub fn train_until(
             while left > 0 {
                 let batch = &mut draws[..left.min(BATCH)];
                 left -= batch.len();
-                draw_indices(&mut rng, model.len() as u32, batch);
-                for &k in batch.iter() {
-                    let m = model[k as usize];
-                    qt.update_with(&env, m as u32 as usize, (m >> 32) as u32, alpha, gamma);
-                }
+                // The whole batch's words in one call: cheaper per word than word by word.
+                rng.fill(&mut *batch);
+                qt.plan_batch(&env, &model, batch, &mut rng, alpha, gamma);
             }
             steps += 1;
             s = env.next(sa);
