@@ -175,6 +175,22 @@ impl Env {
     }
 }
 
+/// Planning draws are made in batches of at most this many words.
+const BATCH: usize = 256;
+
+/// A hint to bring the cache line of `p` into L1; it never faults and changes no result.
+#[inline(always)]
+fn prefetch(p: *const f64) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is a hint: it does not access memory architecturally, so any address,
+    // even one outside every allocation, is allowed.
+    unsafe {
+        core::arch::x86_64::_mm_prefetch::<{ core::arch::x86_64::_MM_HINT_T0 }>(p as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 /// Lemire's multiply-and-reject for a draw from `0..n` (`0 < n`): the index for the word `w`,
 /// exact (no modulo bias); a rejected word (probability below `n / 2^32`) is redrawn from `rng`.
 #[inline(always)]
@@ -205,6 +221,11 @@ struct QTable {
 }
 
 impl QTable {
+    /// All zeros (eq. 2 starts there) for `n` states.
+    fn new(n: usize) -> Self {
+        QTable { q: vec![0.0; n * NA], vmax: vec![0.0; n] }
+    }
+
     /// Eq. 2: `Q(s,a) ← (1-α) Q(s,a) + α (r + γ max_a' Q(s',a'))`. The goal's row is never
     /// updated (no step starts there), so `vmax[goal]` stays 0: the terminal value.
     #[inline(always)]
@@ -213,21 +234,32 @@ impl QTable {
     }
 
     /// [`QTable::update`] with the pair's packed environment entry `e` already at hand.
+    ///
+    /// The indices are not bounds-checked: on the hot path the checks are a sizeable share of
+    /// the instructions of an update. Every caller passes a pair of the lattice (`sa < n * 26`)
+    /// and its own entry of `env`, whose successor is a state (`< n`, by [`Env::new`]); the
+    /// Q-table has `n * 26` entries and `n` row maxima ([`QTable::new`]). So `sa`, `sa / 26` and
+    /// `e >> 4` are in bounds.
     #[inline(always)]
     fn update_with(&mut self, env: &Env, sa: usize, e: u32, alpha: f64, gamma: f64) {
         let s = sa / NA;
-        let target = env.rewards[(e & 15) as usize] + gamma * self.vmax[(e >> 4) as usize];
-        let old = self.q[sa];
+        let next = (e >> 4) as usize;
+        debug_assert!(sa < self.q.len() && next < self.vmax.len() && self.q.len() == self.vmax.len() * NA);
+        // SAFETY: in bounds, as above.
+        let (vmax_next, old) = unsafe { (*self.vmax.get_unchecked(next), *self.q.get_unchecked(sa)) };
+        let target = env.rewards[(e & 15) as usize] + gamma * vmax_next;
         let new = (1.0 - alpha) * old + alpha * target;
-        self.q[sa] = new;
-        let m = self.vmax[s];
+        // SAFETY: in bounds, as above.
+        let (q_sa, m_s) = unsafe { (self.q.get_unchecked_mut(sa), self.vmax.get_unchecked_mut(s)) };
+        *q_sa = new;
+        let m = *m_s;
         // Branch-free in the common case: which way `new` compares to the row maximum is a coin
         // flip for the predictor, and so is whether `old` was the maximum (about one update in
         // eight on the paper's scenes). Only their conjunction, a drop of the maximum itself
         // (about one update in 10^4), branches: `old == m && new < m` is tested as `lo < m`
         // with a select, which the compiler keeps branch-free where it splits `&&` (and `&`)
         // into two branches. (`inf < m` is false for every `m`, NaN included.)
-        self.vmax[s] = if new > m { new } else { m };
+        *m_s = if new > m { new } else { m };
         let lo = if old == m { new } else { f64::INFINITY };
         if lo < m {
             // The maximum may have dropped.
@@ -242,10 +274,23 @@ impl QTable {
     ///
     /// Kept out of line: in a small function the constants and table bases stay in registers.
     #[inline(never)]
-    fn plan_batch(&mut self, env: &Env, model: &[u64], words: &[u32], rng: &mut ChaCha8Rng, alpha: f64, gamma: f64) {
+    fn plan_batch(
+        &mut self,
+        env: &Env,
+        model: &[u64],
+        words: &[u32],
+        picked: &mut [u64],
+        rng: &mut ChaCha8Rng,
+        alpha: f64,
+        gamma: f64,
+    ) {
         let n = model.len() as u32;
-        for &w in words {
+        for (&w, p) in words.iter().zip(picked.iter_mut()) {
             let m = model[lemire(rng, n, w)];
+            prefetch(self.q.as_ptr().wrapping_add(m as u32 as usize));
+            *p = m;
+        }
+        for &m in picked.iter() {
             self.update_with(env, m as u32 as usize, (m >> 32) as u32, alpha, gamma);
         }
     }
@@ -390,16 +435,15 @@ pub fn train_until(
     }
 
     let env = Env::new(problem, params.reward);
-    let mut qt = QTable { q: vec![0.0; n * NA], vmax: vec![0.0; n] };
+    let mut qt = QTable::new(n);
     // The model: which pairs have been seen, and the list to draw from. Sized once, so the
     // episode loop never allocates.
     let mut seen = vec![false; n * NA];
     // Each entry holds the pair and its environment entry (`sa | packed << 32`), so a simulated
     // update makes one random memory access fewer.
     let mut model: Vec<u64> = Vec::with_capacity(n * NA);
-    // Planning draws are made in batches of at most this many words.
-    const BATCH: usize = 256;
     let mut draws = vec![0u32; params.planning_steps.min(BATCH)];
+    let mut picked = vec![0u64; draws.len()];
     let mut stamp = vec![0u32; n];
     let mut stamp_id = 0u32;
     // (Capped so an absurd episode count cannot abort on allocation before the first episode.)
@@ -432,11 +476,12 @@ pub fn train_until(
             }
             let mut left = params.planning_steps;
             while left > 0 {
-                let batch = &mut draws[..left.min(BATCH)];
-                left -= batch.len();
+                let len = left.min(BATCH);
+                left -= len;
+                let batch = &mut draws[..len];
                 // The whole batch's words in one call: cheaper per word than word by word.
                 rng.fill(&mut *batch);
-                qt.plan_batch(&env, &model, batch, &mut rng, alpha, gamma);
+                qt.plan_batch(&env, &model, batch, &mut picked[..len], &mut rng, alpha, gamma);
             }
             steps += 1;
             s = env.next(sa);
