@@ -302,11 +302,11 @@ impl QTable {
         let m = self.vmax[s];
         let mut ties = [0u8; NA];
         let mut count = 0;
+        // Branch-free: whether an action ties is data the predictor cannot learn. Each action is
+        // written at the end of the list, which only grows past it when it ties (`count <= a`).
         for (a, &v) in row.iter().enumerate() {
-            if v == m {
-                ties[count] = a as u8;
-                count += 1;
-            }
+            ties[count] = a as u8;
+            count += (v == m) as usize;
         }
         if count == 1 {
             ties[0] as usize
