@@ -118,8 +118,18 @@ const CODE_NOT_CLOSER: u32 = 3;
 const CODE_MOVE: u32 = 4;
 const CODE_GOAL: u32 = 8;
 
-/// Largest state count the packed table can index (28 bits of state).
-const MAX_STATES: usize = 1 << 28;
+/// Largest state count: the packed table keeps 28 bits of a state, and a model entry 32 bits of
+/// a pair index `s * 26 + a` (beyond that the pair would spill into the entry's other half, which
+/// the unchecked indexing of [`QTable::update_with`] relies on). Either way a Q-table of this size
+/// is tens of gigabytes.
+const MAX_STATES: usize = {
+    let by_pair = ((1u64 << 32) / NA as u64) as usize;
+    if by_pair < 1 << 28 {
+        by_pair
+    } else {
+        1 << 28
+    }
+};
 
 impl Env {
     fn new(problem: &Phase1Problem<'_>, reward: Reward) -> Self {
