@@ -4,8 +4,9 @@ use super::astar::bfs;
 use super::{LatticePath, Phase1Error, Phase1Problem};
 use crate::config::Reward;
 use crate::lattice::{action_axes, ACTIONS, MOVE_LENGTH};
+use rand::rand_core::block::BlockRngCore;
 use rand::{Rng, RngCore, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand_chacha::ChaCha8Core;
 
 /// Learning parameters of eq. 2, 6 and 7 (SPEC §5.2).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -117,8 +118,18 @@ const CODE_NOT_CLOSER: u32 = 3;
 const CODE_MOVE: u32 = 4;
 const CODE_GOAL: u32 = 8;
 
-/// Largest state count the packed table can index (28 bits of state).
-const MAX_STATES: usize = 1 << 28;
+/// Largest state count: the packed table keeps 28 bits of a state, and a model entry 32 bits of
+/// a pair index `s * 26 + a` (beyond that the pair would spill into the entry's other half, which
+/// the unchecked indexing of [`QTable::update_with`] relies on). Either way a Q-table of this size
+/// is tens of gigabytes.
+const MAX_STATES: usize = {
+    let by_pair = ((1u64 << 32) / NA as u64) as usize;
+    if by_pair < 1 << 28 {
+        by_pair
+    } else {
+        1 << 28
+    }
+};
 
 impl Env {
     fn new(problem: &Phase1Problem<'_>, reward: Reward) -> Self {
@@ -175,23 +186,125 @@ impl Env {
     }
 }
 
-/// Uniform draws from `0..n` (`0 < n <= u32::MAX`) for a whole planning batch: `words` is filled
-/// from the RNG in one call (cheaper per word than word-by-word, and it leaves the update loop free
-/// of RNG calls), then each word becomes an index by Lemire's multiply-and-reject, which is exact
-/// (no modulo bias); a rejected word (probability below `n / 2^32`) is redrawn word by word.
-#[inline(always)]
-fn draw_indices(rng: &mut ChaCha8Rng, n: u32, words: &mut [u32]) {
-    rng.fill(words);
-    for w in words.iter_mut() {
-        let mut m = *w as u64 * n as u64;
-        if (m as u32) < n {
-            let threshold = n.wrapping_neg() % n;
-            while (m as u32) < threshold {
-                m = rng.next_u32() as u64 * n as u64;
-            }
-        }
-        *w = (m >> 32) as u32;
+/// The training RNG: exactly the stream of `rand_chacha::ChaCha8Rng` with the same seed (its
+/// core generates the words, 4 blocks at a time; only the buffer of those 64 words is kept
+/// here, with `BlockRng`'s rules for consuming it). Owning the buffer lets a planning batch copy
+/// its words out in one or two `memcpy`s, where `Rng::fill` goes through the byte-wise
+/// `fill_bytes`; that path cost about a quarter as much as generating the words.
+struct ChaCha8Rng {
+    core: ChaCha8Core,
+    results: <ChaCha8Core as BlockRngCore>::Results,
+    /// The next unread word of `results`; `WORDS` when they are all read.
+    index: usize,
+}
+
+/// Words in `ChaCha8Rng::results`.
+const WORDS: usize = 64;
+
+impl ChaCha8Rng {
+    fn seed_from_u64(seed: u64) -> Self {
+        ChaCha8Rng { core: ChaCha8Core::seed_from_u64(seed), results: Default::default(), index: WORDS }
     }
+
+    #[inline]
+    fn generate_and_set(&mut self, index: usize) {
+        self.core.generate(&mut self.results);
+        self.index = index;
+    }
+
+    /// `dest.len()` words, in stream order: what `Rng::fill` on `dest` gives on a little-endian
+    /// machine (there `fill_bytes` consumes whole words).
+    #[inline]
+    fn fill_words(&mut self, dest: &mut [u32]) {
+        let mut done = 0;
+        while done < dest.len() {
+            if self.index >= WORDS {
+                self.generate_and_set(0);
+            }
+            let k = (WORDS - self.index).min(dest.len() - done);
+            dest[done..done + k].copy_from_slice(&self.results.as_ref()[self.index..self.index + k]);
+            self.index += k;
+            done += k;
+        }
+    }
+}
+
+/// `rand_core::block::BlockRng`'s `RngCore`, rule for rule.
+impl RngCore for ChaCha8Rng {
+    #[inline]
+    fn next_u32(&mut self) -> u32 {
+        if self.index >= WORDS {
+            self.generate_and_set(0);
+        }
+        let value = self.results.as_ref()[self.index];
+        self.index += 1;
+        value
+    }
+
+    #[inline]
+    fn next_u64(&mut self) -> u64 {
+        let read_u64 =
+            |results: &[u32], index: usize| (u64::from(results[index + 1]) << 32) | u64::from(results[index]);
+        let index = self.index;
+        if index < WORDS - 1 {
+            self.index += 2;
+            read_u64(self.results.as_ref(), index)
+        } else if index >= WORDS {
+            self.generate_and_set(2);
+            read_u64(self.results.as_ref(), 0)
+        } else {
+            let x = u64::from(self.results.as_ref()[WORDS - 1]);
+            self.generate_and_set(1);
+            let y = u64::from(self.results.as_ref()[0]);
+            (y << 32) | x
+        }
+    }
+
+    fn fill_bytes(&mut self, dest: &mut [u8]) {
+        // Word by word, little-endian, a partial last word consumed whole (`fill_via_chunks`).
+        for chunk in dest.chunks_mut(4) {
+            let w = self.next_u32().to_le_bytes();
+            chunk.copy_from_slice(&w[..chunk.len()]);
+        }
+    }
+}
+
+/// Planning draws are made in batches of at most this many words.
+const BATCH: usize = 256;
+
+/// A hint to bring the cache line of `p` into L1; it never faults and changes no result.
+#[inline(always)]
+fn prefetch(p: *const f64) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is a hint: it does not access memory architecturally, so any address,
+    // even one outside every allocation, is allowed.
+    unsafe {
+        core::arch::x86_64::_mm_prefetch::<{ core::arch::x86_64::_MM_HINT_T0 }>(p as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
+/// Lemire's multiply-and-reject for a draw from `0..n` (`0 < n`): the index for the word `w`,
+/// exact (no modulo bias); a rejected word (probability below `n / 2^32`) is redrawn from `rng`.
+#[inline(always)]
+fn lemire(rng: &mut ChaCha8Rng, n: u32, w: u32) -> usize {
+    let m = w as u64 * n as u64;
+    if (m as u32) < n {
+        return lemire_slow(rng, n, m);
+    }
+    (m >> 32) as usize
+}
+
+/// [`lemire`]'s rare path: the low half of `m` is below `n`, so the word may be rejected.
+#[cold]
+#[inline(never)]
+fn lemire_slow(rng: &mut ChaCha8Rng, n: u32, mut m: u64) -> usize {
+    let threshold = n.wrapping_neg() % n;
+    while (m as u32) < threshold {
+        m = rng.next_u32() as u64 * n as u64;
+    }
+    (m >> 32) as usize
 }
 
 /// The Q-table (flat, `s * 26 + a`) and each row's maximum, kept exact so `max_a Q(s', a)` and
@@ -202,6 +315,11 @@ struct QTable {
 }
 
 impl QTable {
+    /// All zeros (eq. 2 starts there) for `n` states.
+    fn new(n: usize) -> Self {
+        QTable { q: vec![0.0; n * NA], vmax: vec![0.0; n] }
+    }
+
     /// Eq. 2: `Q(s,a) ← (1-α) Q(s,a) + α (r + γ max_a' Q(s',a'))`. The goal's row is never
     /// updated (no step starts there), so `vmax[goal]` stays 0: the terminal value.
     #[inline(always)]
@@ -210,20 +328,69 @@ impl QTable {
     }
 
     /// [`QTable::update`] with the pair's packed environment entry `e` already at hand.
+    ///
+    /// The indices are not bounds-checked: on the hot path the checks are a sizeable share of
+    /// the instructions of an update. Every caller passes a pair of the lattice (`sa < n * 26`)
+    /// and its own entry of `env`, whose successor is a state (`< n`, by [`Env::new`]); the
+    /// Q-table has `n * 26` entries and `n` row maxima ([`QTable::new`]). So `sa`, `sa / 26` and
+    /// `e >> 4` are in bounds.
     #[inline(always)]
     fn update_with(&mut self, env: &Env, sa: usize, e: u32, alpha: f64, gamma: f64) {
         let s = sa / NA;
-        let target = env.rewards[(e & 15) as usize] + gamma * self.vmax[(e >> 4) as usize];
-        let old = self.q[sa];
+        let next = (e >> 4) as usize;
+        debug_assert!(sa < self.q.len() && next < self.vmax.len() && self.q.len() == self.vmax.len() * NA);
+        // SAFETY: in bounds, as above.
+        let (vmax_next, old) = unsafe { (*self.vmax.get_unchecked(next), *self.q.get_unchecked(sa)) };
+        let target = env.rewards[(e & 15) as usize] + gamma * vmax_next;
         let new = (1.0 - alpha) * old + alpha * target;
-        self.q[sa] = new;
-        let m = self.vmax[s];
+        // SAFETY: in bounds, as above.
+        let (q_sa, m_s) = unsafe { (self.q.get_unchecked_mut(sa), self.vmax.get_unchecked_mut(s)) };
+        *q_sa = new;
+        let m = *m_s;
         // Branch-free in the common case: which way `new` compares to the row maximum is a coin
-        // flip for the predictor; only a drop of the maximum itself (rare) needs the scan.
-        self.vmax[s] = if new > m { new } else { m };
-        if old == m && new < m {
+        // flip for the predictor, and so is whether `old` was the maximum (about one update in
+        // eight on the paper's scenes). Only their conjunction, a drop of the maximum itself
+        // (about one update in 10^4), branches: `old == m && new < m` is tested as `lo < m`
+        // with a select, which the compiler keeps branch-free where it splits `&&` (and `&`)
+        // into two branches. (`inf < m` is false for every `m`, NaN included.)
+        *m_s = if new > m { new } else { m };
+        let lo = if old == m { new } else { f64::INFINITY };
+        if lo < m {
             // The maximum may have dropped.
             self.vmax[s] = self.q[s * NA..s * NA + NA].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        }
+    }
+
+    /// One planning batch: for each word of `words` in order, a pair drawn uniformly from
+    /// `model` (by [`lemire`]), then the simulated updates of those pairs in the same order.
+    ///
+    /// The pairs' model entries are gathered into `picked` (as long as `words`) before any
+    /// update, and each pair's Q entry is prefetched as soon as its address is known: the
+    /// random reads of the model and the Q-table then overlap instead of lying on each update's
+    /// dependency chain. The model does not change during a batch and the updates do not touch
+    /// the RNG, so this draws and updates exactly what drawing one pair per update would.
+    ///
+    /// Kept out of line: in a small function the constants and table bases stay in registers.
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)] // The hot loop's inputs, passed as they are.
+    fn plan_batch(
+        &mut self,
+        env: &Env,
+        model: &[u64],
+        words: &[u32],
+        picked: &mut [u64],
+        rng: &mut ChaCha8Rng,
+        alpha: f64,
+        gamma: f64,
+    ) {
+        let n = model.len() as u32;
+        for (&w, p) in words.iter().zip(picked.iter_mut()) {
+            let m = model[lemire(rng, n, w)];
+            prefetch(self.q.as_ptr().wrapping_add(m as u32 as usize));
+            *p = m;
+        }
+        for &m in picked.iter() {
+            self.update_with(env, m as u32 as usize, (m >> 32) as u32, alpha, gamma);
         }
     }
 
@@ -234,11 +401,11 @@ impl QTable {
         let m = self.vmax[s];
         let mut ties = [0u8; NA];
         let mut count = 0;
+        // Branch-free: whether an action ties is data the predictor cannot learn. Each action is
+        // written at the end of the list, which only grows past it when it ties (`count <= a`).
         for (a, &v) in row.iter().enumerate() {
-            if v == m {
-                ties[count] = a as u8;
-                count += 1;
-            }
+            ties[count] = a as u8;
+            count += (v == m) as usize;
         }
         if count == 1 {
             ties[0] as usize
@@ -367,16 +534,15 @@ pub fn train_until(
     }
 
     let env = Env::new(problem, params.reward);
-    let mut qt = QTable { q: vec![0.0; n * NA], vmax: vec![0.0; n] };
+    let mut qt = QTable::new(n);
     // The model: which pairs have been seen, and the list to draw from. Sized once, so the
     // episode loop never allocates.
     let mut seen = vec![false; n * NA];
     // Each entry holds the pair and its environment entry (`sa | packed << 32`), so a simulated
     // update makes one random memory access fewer.
     let mut model: Vec<u64> = Vec::with_capacity(n * NA);
-    // Planning draws are made in batches of at most this many words.
-    const BATCH: usize = 256;
     let mut draws = vec![0u32; params.planning_steps.min(BATCH)];
+    let mut picked = vec![0u64; draws.len()];
     let mut stamp = vec![0u32; n];
     let mut stamp_id = 0u32;
     // (Capped so an absurd episode count cannot abort on allocation before the first episode.)
@@ -409,13 +575,12 @@ pub fn train_until(
             }
             let mut left = params.planning_steps;
             while left > 0 {
-                let batch = &mut draws[..left.min(BATCH)];
-                left -= batch.len();
-                draw_indices(&mut rng, model.len() as u32, batch);
-                for &k in batch.iter() {
-                    let m = model[k as usize];
-                    qt.update_with(&env, m as u32 as usize, (m >> 32) as u32, alpha, gamma);
-                }
+                let len = left.min(BATCH);
+                left -= len;
+                let batch = &mut draws[..len];
+                // The whole batch's words in one call: cheaper per word than word by word.
+                rng.fill_words(batch);
+                qt.plan_batch(&env, &model, batch, &mut picked[..len], &mut rng, alpha, gamma);
             }
             steps += 1;
             s = env.next(sa);
@@ -471,5 +636,46 @@ pub fn train_until(
                 format!("after {moves} moves it would revisit {:?}", lattice.point(state))
             },
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The training RNG must be `ChaCha8Rng`'s stream draw for draw, whatever the mix of calls
+    /// (batches that straddle a refill, `next_u64` across one, partial byte fills).
+    #[test]
+    fn rng_is_the_chacha8rng_stream() {
+        for seed in [0u64, 1, 2, 42, u64::MAX] {
+            let mut ours = ChaCha8Rng::seed_from_u64(seed);
+            let mut theirs = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let mut op = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9);
+            for _ in 0..20_000 {
+                match op.random_range(0..6) {
+                    0 => assert_eq!(ours.next_u32(), theirs.next_u32()),
+                    1 => assert_eq!(ours.next_u64(), theirs.next_u64()),
+                    2 => {
+                        let n = op.random_range(0..300);
+                        let (mut a, mut b) = (vec![0u32; n], vec![0u32; n]);
+                        ours.fill_words(&mut a);
+                        theirs.fill(&mut b[..]);
+                        assert_eq!(a, b);
+                    }
+                    3 => {
+                        let n = op.random_range(0..70);
+                        let (mut a, mut b) = (vec![0u8; n], vec![0u8; n]);
+                        ours.fill_bytes(&mut a);
+                        theirs.fill_bytes(&mut b);
+                        assert_eq!(a, b);
+                    }
+                    4 => assert_eq!(ours.random::<f64>().to_bits(), theirs.random::<f64>().to_bits()),
+                    _ => {
+                        let n = op.random_range(1..=40usize);
+                        assert_eq!(ours.random_range(0..n), theirs.random_range(0..n));
+                    }
+                }
+            }
+        }
     }
 }
