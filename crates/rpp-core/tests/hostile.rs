@@ -75,18 +75,26 @@ fn cancelled_after(problem: &Problem, after: Duration) -> Duration {
 
 #[test]
 fn cancel_stops_global_phase2() {
-    // Global Phase 2 searches exp3's first path for seconds (certified motion); it must stop at once.
-    let problem = exp3(&[("planner.phase2", "global".into())]).unwrap();
+    // Global Phase 2 with certified motion searches exp3's paths for seconds, alternation after
+    // alternation (each fails between its samples, SPEC §8.5); it must stop at once. The cancel
+    // comes well before the end, however fast the search gets (1.5 s for the whole plan here).
+    let problem = exp3(&[
+        ("planner.phase2", "global".into()),
+        ("planner.motion_check", "certified".into()),
+        ("planner.max_alternations", 100.into()),
+    ])
+    .unwrap();
     assert_eq!(problem.scene().planner.phase2, Phase2Kind::Global);
-    let took = cancelled_after(&problem, Duration::from_millis(1500));
+    let took = cancelled_after(&problem, Duration::from_millis(300));
     assert!(took < Duration::from_millis(1000), "took {took:?} after the cancel");
 }
 
 #[test]
 fn cancel_stops_greedy_phase2_on_a_fine_posture_grid() {
-    // 46656 orientations per node: greedy Phase 2 of exp3 runs for minutes.
+    // 373,248 orientations per node: greedy Phase 2 of exp3 runs for about 10 s (a 10° grid,
+    // 46,656, used to take minutes and now takes about 1 s).
     let problem =
-        exp3(&[("planner.posture_step_deg", 10.0.into()), ("planner.prune_unreachable", false.into())]).unwrap();
+        exp3(&[("planner.posture_step_deg", 5.0.into()), ("planner.prune_unreachable", false.into())]).unwrap();
     let took = cancelled_after(&problem, Duration::from_millis(1500));
     assert!(took < Duration::from_millis(1000), "took {took:?} after the cancel");
 }
