@@ -558,6 +558,14 @@ pub struct CollisionWorld {
     solids: Vec<Solid>,
     /// Position in `solids` of obstacle `j` (`usize::MAX` for spheres).
     solid_slot: Vec<usize>,
+    /// Bounding box of all the sphere blocks (min / max of theirs, so a capsule box apart from it is
+    /// apart from every block's: the one test rejects most capsules before the block loop).
+    spheres_lo: [f64; 3],
+    spheres_hi: [f64; 3],
+    /// Bounding box of every obstacle's culling box (sphere blocks and solids): a finite capsule
+    /// whose box is apart from it passes every obstacle's box cull, so it touches nothing.
+    all_lo: [f64; 3],
+    all_hi: [f64; 3],
 }
 
 impl CollisionWorld {
@@ -620,8 +628,32 @@ impl CollisionWorld {
                 }
                 b
             })
-            .collect();
-        Ok(CollisionWorld { obstacles, blocks, sphere_index, solids, solid_slot })
+            .collect::<Vec<SphereBlock>>();
+        let (mut spheres_lo, mut spheres_hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for b in &blocks {
+            for a in 0..3 {
+                spheres_lo[a] = spheres_lo[a].min(b.lo[a]);
+                spheres_hi[a] = spheres_hi[a].max(b.hi[a]);
+            }
+        }
+        let (mut all_lo, mut all_hi) = (spheres_lo, spheres_hi);
+        for o in &solids {
+            for a in 0..3 {
+                all_lo[a] = all_lo[a].min(o.lo[a]);
+                all_hi[a] = all_hi[a].max(o.hi[a]);
+            }
+        }
+        Ok(CollisionWorld {
+            obstacles,
+            blocks,
+            sphere_index,
+            solids,
+            solid_slot,
+            spheres_lo,
+            spheres_hi,
+            all_lo,
+            all_hi,
+        })
     }
 
     /// The obstacles, in scene order.
@@ -681,6 +713,16 @@ impl CollisionWorld {
         let (dx, dy, dz) = (s.d.x, s.d.y, s.d.z);
         let nan_q =
             !(ax.is_finite() && ay.is_finite() && az.is_finite() && dx.is_finite() && dy.is_finite() && dz.is_finite());
+        let (lo, hi) = (&self.spheres_lo, &self.spheres_hi);
+        let apart_all = (s.lo[0] > hi[0])
+            | (s.hi[0] < lo[0])
+            | (s.lo[1] > hi[1])
+            | (s.hi[1] < lo[1])
+            | (s.lo[2] > hi[2])
+            | (s.hi[2] < lo[2]);
+        if apart_all && !nan_q {
+            return None;
+        }
         for (k, b) in self.blocks.iter().enumerate() {
             // Bounding test: the capsule's box against the block's box (both include the radii).
             // NaN compares false, so a NaN segment is never culled here. `|`, not `||`: one branch on
@@ -1271,14 +1313,89 @@ impl CollisionChecker {
     /// A non-finite `q` never passes as free: its NaN distances count as touching.
     #[inline]
     pub fn first_contact(&self, q: &[f64; 6]) -> Option<Contact> {
-        self.first_contact_chain(&self.robot.chain(q))
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            return unsafe { self.first_contact_avx2(q) };
+        }
+        self.first_contact_chain_scalar(&self.robot.chain(q))
+    }
+
+    /// [`CollisionChecker::first_contact`] compiled for AVX2: the chain and the capsule culls in one
+    /// function, so the chain stays in registers and the culls of the first capsules overlap the
+    /// rest of the chain.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn first_contact_avx2(&self, q: &[f64; 6]) -> Option<Contact> {
+        let chain = self.robot.chain_avx2(q);
+        self.first_contact_chain_avx2(&chain)
     }
 
     /// [`CollisionChecker::first_contact`] on the chain of the configuration, already computed (for
     /// the singularity test): each capsule is built only when the ones before it are free.
     #[inline(always)]
     pub(crate) fn first_contact_chain(&self, chain: &Chain) -> Option<Contact> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            return unsafe { self.first_contact_chain_avx2(chain) };
+        }
+        self.first_contact_chain_scalar(chain)
+    }
+
+    /// The reference path, and the one without AVX2: every capsule built and tested in chain order.
+    #[inline(always)]
+    fn first_contact_chain_scalar(&self, chain: &Chain) -> Option<Contact> {
         (0..self.n_segments).find_map(|k| self.segment_contact(&self.hot_segment(chain, k)))
+    }
+
+    /// [`CollisionChecker::first_contact_chain`] with AVX2: an arm capsule is first tested, as
+    /// `x, y, z` lanes of one register, against the box around every obstacle's culling box. A finite
+    /// capsule apart from it touches nothing (each of its per-obstacle culls would reject it, with
+    /// the same capsule box bit for bit), so only the capsules that pass (a few percent of random
+    /// configurations on exp1) and the tool's go through the scalar path. The answer, the first
+    /// contact in chain order then obstacle order, is the scalar path's.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn first_contact_chain_avx2(&self, chain: &Chain) -> Option<Contact> {
+        use std::arch::x86_64::*;
+        let load = |v: &Vector3<f64>| _mm256_set_pd(0.0, v.z, v.y, v.x);
+        let w = &self.world;
+        let wlo = _mm256_set_pd(0.0, w.all_lo[2], w.all_lo[1], w.all_lo[0]);
+        let whi = _mm256_set_pd(0.0, w.all_hi[2], w.all_hi[1], w.all_hi[0]);
+        let k = _mm256_set1_pd(self.safety_factor);
+        let inf = _mm256_set1_pd(f64::INFINITY);
+        let abs_mask = _mm256_set1_pd(-0.0);
+        for i in 0..self.n_arm {
+            let def = self.segments[i];
+            let r = _mm256_set1_pd(self.segment_radius[i]);
+            let a = load(&chain.pts[def.start as usize]);
+            // d = (end - a) * k, b = a + d, box = [min(a, b) - r, max(a, b) + r]: as `hot_segment`.
+            let d = _mm256_mul_pd(_mm256_sub_pd(load(&chain.pts[def.end as usize]), a), k);
+            let b = _mm256_add_pd(a, d);
+            let lo = _mm256_sub_pd(_mm256_min_pd(a, b), r);
+            let hi = _mm256_add_pd(_mm256_max_pd(a, b), r);
+            let apart = _mm256_or_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(lo, whi), _mm256_cmp_pd::<_CMP_LT_OQ>(hi, wlo));
+            // |a|, |d| < inf in x, y, z (false for NaN): the culls above are only valid for finite
+            // capsules (a NaN capsule touches everything).
+            let fa = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, a), inf);
+            let fd = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, d), inf);
+            let finite = _mm256_movemask_pd(_mm256_and_pd(fa, fd)) & 0b111 == 0b111;
+            if finite && _mm256_movemask_pd(apart) & 0b111 != 0 {
+                continue;
+            }
+            if let Some(c) = self.segment_contact(&self.hot_segment(chain, i)) {
+                return Some(c);
+            }
+        }
+        (self.n_arm..self.n_segments).find_map(|k| self.segment_contact(&self.hot_segment(chain, k)))
     }
 
     /// [`CollisionChecker::first_contact`] on an envelope already computed (the distance half of a
@@ -1507,6 +1624,75 @@ mod tests {
         for (k, i) in [(M2, 2usize), (M3, 3)] {
             let m = f[i].translation.vector + f[i].rotation * Vector3::x() * robot.joints()[i].a;
             assert!((pts[k as usize] - m).norm() < 1e-12, "M{i}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod fast_path_tests {
+    use super::*;
+    use crate::robot::presets::paper_6dof;
+    use crate::robot::ToolCapsule;
+    use proptest::prelude::*;
+
+    /// exp1's obstacle set 1: 14 spheres of radius 0.3 m.
+    fn set_1() -> Vec<Obstacle> {
+        let mut out: Vec<Obstacle> =
+            (-5..=3).map(|z| Obstacle::sphere(Point3::new(0.0, 2.0, f64::from(z)), 0.3)).collect();
+        out.extend((-5..=-1).map(|z| Obstacle::sphere(Point3::new(0.0, 3.0, f64::from(z)), 0.3)));
+        out
+    }
+
+    /// Spheres, boxes (axis-aligned and oriented), cylinders and capsules, interleaved.
+    fn mixed() -> Vec<Obstacle> {
+        let r = UnitQuaternion::from_euler_angles(0.3, -0.7, 1.1);
+        vec![
+            Obstacle::sphere(Point3::new(2.0, 1.0, 0.5), 0.4),
+            Obstacle::aabb(Point3::new(-2.0, 2.0, -1.0), Vector3::new(0.5, 0.3, 0.8)),
+            Obstacle::oriented_box(Point3::new(1.0, -3.0, 1.0), Vector3::new(0.4, 0.6, 0.2), r),
+            Obstacle::sphere(Point3::new(-1.0, -1.0, 3.0), 0.7),
+            Obstacle::cylinder(Point3::new(3.0, 3.0, -2.0), 0.5, 1.5, r),
+            Obstacle::capsule(Point3::new(-4.0, 0.0, 0.0), Point3::new(-3.0, 2.0, 1.0), 0.3),
+            Obstacle::sphere(Point3::new(0.0, 4.0, -3.0), 0.5),
+        ]
+    }
+
+    fn checkers() -> Vec<CollisionChecker> {
+        let tool = paper_6dof()
+            .with_tool(Isometry3::new(Vector3::new(0.0, 0.1, 0.8), Vector3::new(0.2, 0.0, 0.1)))
+            .unwrap()
+            .with_tool_geometry(0.2, vec![ToolCapsule { a: [0.0, 0.0, 0.0], b: [0.3, 0.0, 0.2], radius: 0.15 }])
+            .unwrap();
+        let mut out = Vec::new();
+        for robot in [paper_6dof(), tool, Robot::preset("ur5").unwrap().with_link_radius(0.3).unwrap()] {
+            for obstacles in [set_1(), mixed(), Vec::new()] {
+                for (model, k) in [(CollisionModel::Full, 1.0), (CollisionModel::Paper, 1.2)] {
+                    let world = CollisionWorld::new(obstacles.clone()).unwrap();
+                    out.push(CollisionChecker::new(robot.clone(), world, model, k).unwrap());
+                }
+            }
+        }
+        out
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+        /// The AVX2 cull, with the chain it computes, reports exactly the contact of the scalar path
+        /// (every capsule built and tested in chain order) on the scalar chain.
+        #[test]
+        fn first_contact_is_the_scalar_paths(
+            q in proptest::array::uniform6(-7.0f64..7.0),
+            nan_at in proptest::option::weighted(0.05, 0usize..6),
+        ) {
+            let mut q = q;
+            if let Some(j) = nan_at {
+                q[j] = f64::NAN;
+            }
+            for c in checkers() {
+                let want = c.first_contact_chain_scalar(&c.robot.chain_with(&q));
+                prop_assert_eq!(c.first_contact(&q), want);
+                prop_assert_eq!(c.first_contact_chain(&c.robot.chain(&q)), want);
+            }
         }
     }
 }

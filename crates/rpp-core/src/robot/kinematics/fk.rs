@@ -138,55 +138,306 @@ pub(crate) fn fast_sin_cos(x: f64) -> (f64, f64) {
     (s, c)
 }
 
+/// [`fast_sin_cos`] of five angles, as `(sines, cosines)`, one after another (the reference of the
+/// AVX2 path, which computes four of them in one register).
+#[inline(always)]
+fn sin_cos5_scalar(x: &[f64; 5]) -> ([f64; 5], [f64; 5]) {
+    let (mut s, mut c) = ([0.0; 5], [1.0; 5]);
+    for i in 0..5 {
+        (s[i], c[i]) = fast_sin_cos(x[i]);
+    }
+    (s, c)
+}
+
+/// AVX2 lanes of [`fast_sin_cos`]: each line is the scalar kernel's operation on four lanes, in the
+/// same order and without fused multiply-adds, so every lane rounds exactly as the scalar code does.
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::{fast_sin_cos, Chain, LinkConst};
+    use crate::robot::Robot;
+    use nalgebra::Vector3;
+    use std::arch::x86_64::*;
+
+    /// `Robot::chain_with` on `x, y, z` lanes (lane 3 carries zeros along).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn chain(r: &Robot, q: &[f64; 6]) -> Chain {
+        let l = &r.kin().links;
+        let (sn, cs) = sin_cos5_avx2(&std::array::from_fn(|i| q[i] + l[i].offset));
+        let b = r.base_rot();
+        let (mut x, mut y, mut z) =
+            (ld(&b.column(0).into_owned()), ld(&b.column(1).into_owned()), ld(&b.column(2).into_owned()));
+        let mut p = ld(&r.base().translation.vector);
+        let _ = step(&l[0], Some((sn[0], cs[0])), &mut p, &mut x, &mut y, &mut z);
+        let (o1, z1) = (p, z);
+        let _ = step(&l[1], Some((sn[1], cs[1])), &mut p, &mut x, &mut y, &mut z);
+        let (o2, z2) = (p, z);
+        let (m2, _) = step(&l[2], Some((sn[2], cs[2])), &mut p, &mut x, &mut y, &mut z);
+        let (o3, z3) = (p, z);
+        let (m3, _) = step(&l[3], Some((sn[3], cs[3])), &mut p, &mut x, &mut y, &mut z);
+        let (o4, z4) = (p, z);
+        let _ = step(&l[4], Some((sn[4], cs[4])), &mut p, &mut x, &mut y, &mut z);
+        let (o5, z5) = (p, z);
+        let x5 = x;
+        let (_, u) = step(&l[5], None, &mut p, &mut x, &mut y, &mut z);
+        let (x6, y6) = if r.has_tool_geometry() {
+            let (s, c) = fast_sin_cos(q[5] + l[5].offset);
+            let (s, c) = (_mm256_set1_pd(s), _mm256_set1_pd(c));
+            (st(add(mul(x5, c), mul(u, s))), st(sub(mul(u, c), mul(x5, s))))
+        } else {
+            (Vector3::zeros(), Vector3::zeros())
+        };
+        Chain {
+            pts: [st(o1), st(o2), st(o3), st(o4), st(o5), st(p), st(m2), st(m3)],
+            z: [st(z1), st(z2), st(z3), st(z4), st(z5), st(z)],
+            x6,
+            y6,
+        }
+    }
+
+    /// `super::link_step` on lanes.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn step(
+        l: &LinkConst,
+        sc: Option<(f64, f64)>,
+        p: &mut __m256d,
+        x: &mut __m256d,
+        y: &mut __m256d,
+        z: &mut __m256d,
+    ) -> (__m256d, __m256d) {
+        let m = add(*p, mul(*x, k(l.a)));
+        let (ca, sa) = (k(l.ca), k(l.sa));
+        let u = add(mul(*y, ca), mul(*z, sa));
+        let z_next = sub(mul(*z, ca), mul(*y, sa));
+        *p = add(m, mul(z_next, k(l.d)));
+        if let Some((s, c)) = sc {
+            let (s, c) = (k(s), k(c));
+            let x_next = add(mul(*x, c), mul(u, s));
+            *y = sub(mul(u, c), mul(*x, s));
+            *x = x_next;
+        }
+        *z = z_next;
+        (m, u)
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn ld(v: &Vector3<f64>) -> __m256d {
+        _mm256_set_pd(0.0, v.z, v.y, v.x)
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn st(v: __m256d) -> Vector3<f64> {
+        let mut o = [0.0; 4];
+        _mm256_storeu_pd(o.as_mut_ptr(), v);
+        Vector3::new(o[0], o[1], o[2])
+    }
+
+    /// `fast_sin_cos` of `x[0..4]` in vector lanes and of `x[4]` in scalar code.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    // The fdlibm constants are kept digit for digit as published (as in `fast_sin_cos`).
+    #[allow(clippy::excessive_precision)]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn sin_cos5_avx2(x: &[f64; 5]) -> ([f64; 5], [f64; 5]) {
+        let (s4, c4) = sin_cos4(&[x[0], x[1], x[2], x[3]]);
+        let (s, c) = super::fast_sin_cos(x[4]);
+        ([s4[0], s4[1], s4[2], s4[3], s], [c4[0], c4[1], c4[2], c4[3], c])
+    }
+
+    /// `fast_sin_cos` of four angles.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[allow(clippy::excessive_precision)]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn sin_cos4(x: &[f64; 4]) -> ([f64; 4], [f64; 4]) {
+        let vx = _mm256_loadu_pd(x.as_ptr());
+        // NaN or |x| >= 2^20 in any lane: the scalar function (which defers to the standard library).
+        let ax = _mm256_andnot_pd(_mm256_set1_pd(-0.0), vx);
+        let in_range = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, _mm256_set1_pd(1_048_576.0));
+        if _mm256_movemask_pd(in_range) != 0b1111 {
+            let (mut s, mut c) = ([0.0; 4], [0.0; 4]);
+            for i in 0..4 {
+                (s[i], c[i]) = super::fast_sin_cos(x[i]);
+            }
+            return (s, c);
+        }
+        const PIO2_HI: f64 = 1.570_796_326_734_125_614_17e+00;
+        const PIO2_LO: f64 = 6.077_100_506_506_192_249_32e-11;
+        const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
+        const S1: f64 = -1.666_666_666_666_663_243_48e-01;
+        const S2: f64 = 8.333_333_333_322_489_461_24e-03;
+        const S3: f64 = -1.984_126_982_985_794_931_34e-04;
+        const S4: f64 = 2.755_731_370_707_006_767_89e-06;
+        const S5: f64 = -2.505_076_025_340_686_341_95e-08;
+        const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+        const C1: f64 = 4.166_666_666_666_660_190_37e-02;
+        const C2: f64 = -1.388_888_888_887_410_957_49e-03;
+        const C3: f64 = 2.480_158_728_947_672_941_78e-05;
+        const C4: f64 = -2.755_731_435_139_066_330_35e-07;
+        const C5: f64 = 2.087_572_321_298_174_827_90e-09;
+        const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+        const SHIFT: f64 = 6_755_399_441_055_744.0;
+        // y = x * 2/π + 1.5 * 2^52: its low mantissa bits hold n (two's complement), so the quadrant
+        // is `bits & 3` with no float-to-int conversion.
+        let y = add(mul(vx, k(INV_PIO2)), k(SHIFT));
+        let n = sub(y, k(SHIFT));
+        let r = sub(sub(vx, mul(n, k(PIO2_HI))), mul(n, k(PIO2_LO)));
+        let z = mul(r, r);
+        let w = mul(z, z);
+        // sr = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6)
+        let sr = add(add(k(S2), mul(z, add(k(S3), mul(z, k(S4))))), mul(mul(z, w), add(k(S5), mul(z, k(S6)))));
+        // sin_r = r + z * r * (S1 + z * sr)
+        let sin_r = add(r, mul(mul(z, r), add(k(S1), mul(z, sr))));
+        // cr = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6))
+        let cr = add(
+            mul(z, add(k(C1), mul(z, add(k(C2), mul(z, k(C3)))))),
+            mul(mul(w, w), add(k(C4), mul(z, add(k(C5), mul(z, k(C6)))))),
+        );
+        let hz = mul(k(0.5), z);
+        let one_minus = sub(k(1.0), hz);
+        let cos_r = add(one_minus, add(sub(sub(k(1.0), one_minus), hz), mul(z, cr)));
+        let quadrant = _mm256_and_si256(_mm256_castpd_si256(y), _mm256_set1_epi64x(3));
+        let odd = bit_set(quadrant, 1);
+        let s = _mm256_blendv_pd(sin_r, cos_r, odd);
+        let c = _mm256_blendv_pd(cos_r, sin_r, odd);
+        let sign = k(-0.0);
+        let s = _mm256_xor_pd(s, _mm256_and_pd(bit_set(quadrant, 2), sign));
+        // (quadrant + 1) & 2: quadrants 1 and 2 negate the cosine.
+        let q1 = _mm256_add_epi64(quadrant, _mm256_set1_epi64x(1));
+        let neg_c = bit_set(q1, 2);
+        let c = _mm256_xor_pd(c, _mm256_and_pd(neg_c, sign));
+        let (mut so, mut co) = ([0.0; 4], [0.0; 4]);
+        _mm256_storeu_pd(so.as_mut_ptr(), s);
+        _mm256_storeu_pd(co.as_mut_ptr(), c);
+        (so, co)
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn k(v: f64) -> __m256d {
+        _mm256_set1_pd(v)
+    }
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn add(a: __m256d, b: __m256d) -> __m256d {
+        _mm256_add_pd(a, b)
+    }
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sub(a: __m256d, b: __m256d) -> __m256d {
+        _mm256_sub_pd(a, b)
+    }
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn mul(a: __m256d, b: __m256d) -> __m256d {
+        _mm256_mul_pd(a, b)
+    }
+    /// All-ones lanes where `v & m == m`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn bit_set(v: __m256i, m: i64) -> __m256d {
+        let b = _mm256_set1_epi64x(m);
+        _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(v, b), b))
+    }
+}
+
+/// One link of the chain: from frame i's axes `x, y, z` and origin `p`, the point `M_i`, and frame
+/// i+1's origin and axes (`y` and `z` updated in place, `x` too; `sc` is `(sin, cos)` of `θ_{i+1}'`).
+/// Returns `(M_i, O_{i+1}, u)` with `u` the intermediate `y cos α + z sin α` (for the flange's x6, y6).
+#[inline(always)]
+fn link_step(
+    l: &LinkConst,
+    sc: Option<(f64, f64)>,
+    p: &mut Vector3<f64>,
+    x: &mut Vector3<f64>,
+    y: &mut Vector3<f64>,
+    z: &mut Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    // T(i -> i+1) = RotX(alpha) TransX(a) RotZ(theta) TransZ(d): first along x_i by a (this point is
+    // M_i), then rotate, then along z_{i+1} by d.
+    let m = *p + *x * l.a;
+    let (ca, sa) = (l.ca, l.sa);
+    let u = *y * ca + *z * sa;
+    let z_next = *z * ca - *y * sa;
+    *p = m + z_next * l.d;
+    if let Some((s, c)) = sc {
+        let x_next = *x * c + u * s;
+        *y = u * c - *x * s;
+        *x = x_next;
+    }
+    *z = z_next;
+    (m, u)
+}
+
 impl Robot {
     /// `O1..O6, M2, M3` and `z1..z6` at `q`: the modified-DH chain of SPEC §2 with rotation matrices,
     /// only as far as a configuration check needs it (`O6` and `z6` do not depend on `q6`, so five
-    /// [`fast_sin_cos`]). Equal to [`Robot::frames`] to rounding (about 1e-15 m).
+    /// [`fast_sin_cos`], four of them in one AVX2 register when the CPU has it). Equal to
+    /// [`Robot::frames`] to rounding (about 1e-15 m).
     #[inline(always)]
     pub(crate) fn chain(&self, q: &[f64; 6]) -> Chain {
-        let links = &self.kin().links;
-        // The five angles first, independent of each other, so their evaluation overlaps.
-        let mut sc = [(0.0, 1.0); 5];
-        for (i, v) in sc.iter_mut().enumerate() {
-            *v = fast_sin_cos(q[i] + links[i].offset);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            return unsafe { self.chain_avx2(q) };
         }
-        let mut pts = [Vector3::zeros(); 8];
-        let mut zs = [Vector3::zeros(); 6];
+        self.chain_with(q)
+    }
+
+    /// [`Robot::chain`] with AVX2: the sines four to a register, and each vector of the chain as the
+    /// `x, y, z` lanes of one register (the same products and sums per coordinate, so the same bits).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) unsafe fn chain_avx2(&self, q: &[f64; 6]) -> Chain {
+        simd::chain(self, q)
+    }
+
+    /// The chain without AVX2 (and the reference of the vector path). The six links are written
+    /// out, not looped over: with constant indices every vector stays in registers (the loop built
+    /// the arrays on the stack and copied them into the result, a 340-byte memcpy per call).
+    #[inline(always)]
+    pub(crate) fn chain_with(&self, q: &[f64; 6]) -> Chain {
+        let l = &self.kin().links;
+        // The five angles first, independent of each other, so their evaluation overlaps.
+        let (sn, cs) = sin_cos5_scalar(&std::array::from_fn(|i| q[i] + l[i].offset));
         // Columns x, y, z of the rotation of frame i and its origin, from frame 0 = the base (for the
         // identity base these are exactly the unit vectors and zero, so the paper scenes are unchanged).
         let b = self.base_rot();
         let (mut x, mut y, mut z) = (b.column(0).into_owned(), b.column(1).into_owned(), b.column(2).into_owned());
         let mut p = self.base().translation.vector;
-        for i in 0..6 {
-            let l = &links[i];
-            // T(i -> i+1) = RotX(alpha) TransX(a) RotZ(theta) TransZ(d): first along x_i by a (this point
-            // is M_i), then rotate, then along z_{i+1} by d.
-            let m = p + x * l.a;
-            if i == 2 {
-                pts[M2 as usize] = m;
-            } else if i == 3 {
-                pts[M3 as usize] = m;
-            }
-            let (ca, sa) = (l.ca, l.sa);
-            let u = y * ca + z * sa;
-            let z_next = z * ca - y * sa;
-            p = m + z_next * l.d;
-            pts[i] = p;
-            zs[i] = z_next;
-            if i < 5 {
-                let (s, c) = sc[i];
-                let x_next = x * c + u * s;
-                y = u * c - x * s;
-                x = x_next;
-                z = z_next;
-            } else if self.has_tool_geometry() {
-                let (s, c) = fast_sin_cos(q[5] + l.offset);
-                let x6 = x * c + u * s;
-                let y6 = u * c - x * s;
-                return Chain { pts, z: zs, x6, y6 };
-            }
-        }
-        Chain { pts, z: zs, x6: Vector3::zeros(), y6: Vector3::zeros() }
+        let _ = link_step(&l[0], Some((sn[0], cs[0])), &mut p, &mut x, &mut y, &mut z);
+        let (o1, z1) = (p, z);
+        let _ = link_step(&l[1], Some((sn[1], cs[1])), &mut p, &mut x, &mut y, &mut z);
+        let (o2, z2) = (p, z);
+        let (m2, _) = link_step(&l[2], Some((sn[2], cs[2])), &mut p, &mut x, &mut y, &mut z);
+        let (o3, z3) = (p, z);
+        let (m3, _) = link_step(&l[3], Some((sn[3], cs[3])), &mut p, &mut x, &mut y, &mut z);
+        let (o4, z4) = (p, z);
+        let _ = link_step(&l[4], Some((sn[4], cs[4])), &mut p, &mut x, &mut y, &mut z);
+        let (o5, z5) = (p, z);
+        let x5 = x;
+        let (_, u) = link_step(&l[5], None, &mut p, &mut x, &mut y, &mut z);
+        let (x6, y6) = if self.has_tool_geometry() {
+            let (s, c) = fast_sin_cos(q[5] + l[5].offset);
+            (x5 * c + u * s, u * c - x5 * s)
+        } else {
+            (Vector3::zeros(), Vector3::zeros())
+        };
+        Chain { pts: [o1, o2, o3, o4, o5, p, m2, m3], z: [z1, z2, z3, z4, z5, z], x6, y6 }
     }
 
     /// Whether the robot carries tool capsules beyond the arm (`tool_radius` > 0 or `tool_capsules`).
@@ -302,5 +553,123 @@ mod tests {
         }
         let e = r.fk(&q);
         assert!((e.translation.vector - t.translation.vector).norm() < 1e-12);
+    }
+}
+
+#[cfg(test)]
+mod simd_tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn bits5(v: ([f64; 5], [f64; 5])) -> ([u64; 5], [u64; 5]) {
+        (v.0.map(f64::to_bits), v.1.map(f64::to_bits))
+    }
+
+    /// Quadrant seams, signed zeros, the range edge and values the vector path hands to the scalar.
+    const EDGES: [f64; 12] = [
+        0.0,
+        -0.0,
+        std::f64::consts::FRAC_PI_4,
+        -std::f64::consts::FRAC_PI_4,
+        std::f64::consts::PI,
+        -3.0 * std::f64::consts::FRAC_PI_2,
+        1_048_575.9,
+        1_048_576.0,
+        -2e7,
+        f64::NAN,
+        f64::INFINITY,
+        1e-300,
+    ];
+
+    #[test]
+    fn sin_cos5_edges_match_scalar() {
+        for (i, &a) in EDGES.iter().enumerate() {
+            for &b in &EDGES[i..] {
+                let x = [a, b, -a, b * 0.5, a + 1.0];
+                assert_eq!(bits5(vector(&x)), bits5(sin_cos5_scalar(&x)), "{x:?}");
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(4096))]
+        #[test]
+        fn sin_cos5_vector_path_is_the_scalar_bit_for_bit(x in proptest::array::uniform5(-30.0f64..30.0)) {
+            prop_assert_eq!(bits5(vector(&x)), bits5(sin_cos5_scalar(&x)));
+        }
+
+        #[test]
+        fn chain_is_the_looped_chain_bit_for_bit(
+            q in proptest::array::uniform6(-7.0f64..7.0),
+            name in proptest::sample::select(vec!["paper-6dof", "ur5", "puma560", "kr6-r900-sixx"]),
+            tool in proptest::bool::ANY,
+            base in proptest::array::uniform3(-1.0f64..1.0),
+        ) {
+            let mut robot = Robot::preset(name).expect("preset");
+            if tool {
+                let t = Isometry3::new(Vector3::new(0.01, 0.02, 0.2), Vector3::new(0.1, 0.2, 0.3));
+                robot = robot.with_tool(t).unwrap().with_tool_geometry(0.05, Vec::new()).unwrap();
+                robot = robot.with_base(Isometry3::new(Vector3::from(base), Vector3::from(base) * 0.7)).unwrap();
+            }
+            let (got, want) = (robot.chain(&q), chain_reference(&robot, &q));
+            prop_assert_eq!(chain_bits(&got), chain_bits(&want));
+            prop_assert_eq!(chain_bits(&robot.chain_with(&q)), chain_bits(&want));
+        }
+    }
+
+    /// The vector path where the CPU has AVX2, else the scalar one (nothing to compare then).
+    fn vector(x: &[f64; 5]) -> ([f64; 5], [f64; 5]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: checked just above.
+            return unsafe { simd::sin_cos5_avx2(x) };
+        }
+        sin_cos5_scalar(x)
+    }
+
+    fn chain_bits(c: &Chain) -> Vec<u64> {
+        c.pts.iter().chain(&c.z).chain([&c.x6, &c.y6]).flat_map(|v| v.iter().map(|e| e.to_bits())).collect()
+    }
+
+    /// `Robot::chain` as it was before the vector sines and the unrolled links: the reference.
+    fn chain_reference(r: &Robot, q: &[f64; 6]) -> Chain {
+        let links = &r.kin().links;
+        let mut sc = [(0.0, 1.0); 5];
+        for (i, v) in sc.iter_mut().enumerate() {
+            *v = fast_sin_cos(q[i] + links[i].offset);
+        }
+        let mut pts = [Vector3::zeros(); 8];
+        let mut zs = [Vector3::zeros(); 6];
+        let b = r.base_rot();
+        let (mut x, mut y, mut z) = (b.column(0).into_owned(), b.column(1).into_owned(), b.column(2).into_owned());
+        let mut p = r.base().translation.vector;
+        for i in 0..6 {
+            let l = &links[i];
+            let m = p + x * l.a;
+            if i == 2 {
+                pts[M2 as usize] = m;
+            } else if i == 3 {
+                pts[M3 as usize] = m;
+            }
+            let (ca, sa) = (l.ca, l.sa);
+            let u = y * ca + z * sa;
+            let z_next = z * ca - y * sa;
+            p = m + z_next * l.d;
+            pts[i] = p;
+            zs[i] = z_next;
+            if i < 5 {
+                let (s, c) = sc[i];
+                let x_next = x * c + u * s;
+                y = u * c - x * s;
+                x = x_next;
+                z = z_next;
+            } else if r.has_tool_geometry() {
+                let (s, c) = fast_sin_cos(q[5] + l.offset);
+                let x6 = x * c + u * s;
+                let y6 = u * c - x * s;
+                return Chain { pts, z: zs, x6, y6 };
+            }
+        }
+        Chain { pts, z: zs, x6: Vector3::zeros(), y6: Vector3::zeros() }
     }
 }
