@@ -1183,7 +1183,7 @@ impl CollisionChecker {
         if !self.self_collision || self.self_pairs.is_empty() {
             return None;
         }
-        let (segs, _) = self.hot_segments_at(&chain);
+        let (segs, _) = self.hot_segments_at(chain);
         self.self_pairs.iter().find_map(|&(a, b)| {
             let (sa, sb) = (&segs[a as usize], &segs[b as usize]);
             let reach = sa.radius + sb.radius;
