@@ -944,10 +944,11 @@ pub struct CollisionChecker {
     tool_segments: [ToolSegment; 1 + crate::robot::MAX_TOOL_CAPSULES],
     /// Self-collision in force (SPEC §8.5); [`CollisionChecker::with_self_collision`].
     self_collision: bool,
-    /// The capsule pairs tested against each other (indices into `segments`, lower first, in order).
-    self_pairs: Vec<(u8, u8)>,
-    /// The pairs never tested: adjacent, or at a distance fixed by the design (SPEC §8.5).
-    self_exempt: Vec<(u8, u8)>,
+    /// The capsule pairs tested against each other (indices into `segments`, lower first, in
+    /// order), and the pairs never tested: adjacent, or at a distance fixed by the design (SPEC
+    /// §8.5). Classified on first use: it samples a thousand configurations, which a checker
+    /// without self-collision (the paper's scenes) never needs.
+    self_pair_classes: std::sync::OnceLock<(PairList, PairList)>,
     /// `reach[k][j]`: bound on the distance from axis j+1 to any point of capsule k's centre segment,
     /// at every configuration (0 when joint j+1 does not move capsule k); see [`CollisionChecker::reach`].
     reach: [[f64; 6]; MAX_SEGMENTS],
@@ -972,8 +973,7 @@ impl CollisionChecker {
             model,
             safety_factor,
             self_collision: false,
-            self_pairs: Vec::new(),
-            self_exempt: Vec::new(),
+            self_pair_classes: std::sync::OnceLock::new(),
             reach: [[0.0; 6]; MAX_SEGMENTS],
         };
         // Segment lengths are constants of the DH table (|O_i O_{i+1}| = sqrt(a^2 + d^2), |O_i M_i| = |a_i|,
@@ -1016,9 +1016,6 @@ impl CollisionChecker {
             c.n_segments += 1;
         }
         c.reach = c.capsule_reach_table();
-        let (pairs, exempt) = c.classify_pairs();
-        c.self_pairs = pairs;
-        c.self_exempt = exempt;
         Ok(c)
     }
 
@@ -1036,10 +1033,11 @@ impl CollisionChecker {
     /// The capsule pairs exempt from self-collision (SPEC §8.5), as segment labels in chain order:
     /// *adjacent* pairs (both centre segments have an end on the axis line of one joint — lying
     /// along it included — at every one of [`SELF_PAIR_SAMPLES`] seeded configurations), and pairs
-    /// whose distance varies by less than [`FIXED_DISTANCE_TOL_M`] over them. Computed once, in
-    /// [`CollisionChecker::new`], over whatever capsules the envelope holds.
+    /// whose distance varies by less than [`FIXED_DISTANCE_TOL_M`] over them. Computed once per
+    /// checker, on first use, over whatever capsules the envelope holds.
     pub fn self_collision_exempt(&self) -> Vec<(&'static str, &'static str)> {
-        self.self_exempt
+        self.self_classes()
+            .1
             .iter()
             .map(|&(a, b)| (self.segments[a as usize].label, self.segments[b as usize].label))
             .collect()
@@ -1048,7 +1046,7 @@ impl CollisionChecker {
     /// The capsule pairs tested for self-collision, as segment labels (the complement of
     /// [`CollisionChecker::self_collision_exempt`]).
     pub fn self_collision_pairs(&self) -> Vec<(&'static str, &'static str)> {
-        self.self_pairs
+        self.self_pair_indices()
             .iter()
             .map(|&(a, b)| (self.segments[a as usize].label, self.segments[b as usize].label))
             .collect()
@@ -1091,7 +1089,12 @@ impl CollisionChecker {
 
     /// The tested self-collision pairs as indices into the capsules.
     pub(crate) fn self_pair_indices(&self) -> &[(u8, u8)] {
-        &self.self_pairs
+        &self.self_classes().0
+    }
+
+    /// The tested and the exempt pairs (see `self_pair_classes`).
+    fn self_classes(&self) -> &(PairList, PairList) {
+        self.self_pair_classes.get_or_init(|| self.classify_pairs())
     }
 
     fn capsule_reach_table(&self) -> [[f64; 6]; MAX_SEGMENTS] {
@@ -1180,11 +1183,11 @@ impl CollisionChecker {
 
     #[inline]
     pub(crate) fn first_self_contact_chain(&self, chain: &Chain) -> Option<(&'static str, &'static str)> {
-        if !self.self_collision || self.self_pairs.is_empty() {
+        if !self.self_collision || self.self_pair_indices().is_empty() {
             return None;
         }
         let (segs, _) = self.hot_segments_at(chain);
-        self.self_pairs.iter().find_map(|&(a, b)| {
+        self.self_pair_indices().iter().find_map(|&(a, b)| {
             let (sa, sb) = (&segs[a as usize], &segs[b as usize]);
             let reach = sa.radius + sb.radius;
             let d2 = segment_segment_dist2(&sa.a, &sa.d, &sb.a, &sb.d);
@@ -1207,7 +1210,7 @@ impl CollisionChecker {
         }
         if self.self_collision {
             out.pairs = self
-                .self_pairs
+                .self_pair_indices()
                 .iter()
                 .zip(&caps.pairs)
                 .map(|(&(a, b), &cap)| {
