@@ -539,14 +539,15 @@ impl Robot {
         let g = &self.kin().ik;
         let l = &self.kin().links;
         let roots = g.shoulder(&l[1], &prep.wp);
-        std::array::from_fn(|si| {
+        let root = |si: usize| {
             let (c1, s1, sing) = roots[si]?;
             // G = RotZ(θ1') RotX(alpha2): its columns are x, y of the planar frame and n = z2.
             let gm =
                 Matrix3::new(c1, -s1 * l[1].ca, s1 * l[1].sa, s1, c1 * l[1].ca, -c1 * l[1].sa, 0.0, l[1].sa, l[1].ca);
             let o2 = Vector3::new(l[1].a * c1, l[1].a * s1, 0.0);
             Some(ShoulderRoot { si, sing, gm, o2, q1: joint((c1, s1), l[0].offset) })
-        })
+        };
+        [root(0), root(1)]
     }
 
     /// Parallel family: the two wrist roots of a shoulder root, each up to joints 5 and 6; `None`
@@ -560,38 +561,52 @@ impl Robot {
         let (c5, s5) = wrist_cos_sin(&l[4], &l[5], n6.z, norm2(n6.x, n6.y))?;
         let t5 = s5.atan2(c5);
         let mut first6: Option<f64> = None;
-        let mut head = |wi: usize, s5: f64, t5: f64| {
-            // u = R46ᵀ e_z with θ6' = 0: n6 is u rotated by -θ6'.
-            let u = (l[4].sa * s5, l[5].ca * l[4].sa * c5 + l[5].sa * l[4].ca);
-            let uxy = norm2(u.0, u.1);
-            let mut w = Wrist { wi, c5, s5, uxy, cs6: g.o6, q5: 0.0, q6: 0.0 };
-            if uxy < FREE_TOL {
-                let frame = self.wrist_frame(&w);
-                let at = |cs6| self.planar_at(prep, sh, &frame, cs6);
-                let (px, py, _) = at(g.o6);
-                if !g.planar_reachable(px, py) {
-                    // Wrist aligned: axes 2, 3, 4, 6 are parallel and θ6 trades off against the
-                    // planar chain, but O4 moves on a circle with θ6 (the offset between axes 4 and
-                    // 6), so θ6 = 0 may leave O4 out of the planar reach. Then θ6 puts O4 on the
-                    // circle where its distance is mid-way in the reach annulus (or nearest to it).
-                    w.cs6 = g.free_theta6(&at);
-                }
-            } else {
-                w.cs6 = angle_diff(u, (n6.x, n6.y));
+        let w0 = self.wrist_head(prep, sh, &n6, c5, (0, s5, t5), &mut first6);
+        Some([w0, self.wrist_head(prep, sh, &n6, c5, (1, -s5, -t5), &mut first6)])
+    }
+
+    /// One wrist root of [`Robot::wrists`] up to joints 5 and 6: `(wi, sin θ5', θ5')`; `first6` is
+    /// the first wrist's θ6', which the second reuses (+π) when the twists allow.
+    #[inline(always)]
+    fn wrist_head(
+        &self,
+        prep: &Prepared,
+        sh: &ShoulderRoot,
+        n6: &Vector3<f64>,
+        c5: f64,
+        (wi, s5, t5): (usize, f64, f64),
+        first6: &mut Option<f64>,
+    ) -> Wrist {
+        let g = &self.kin().ik;
+        let l = &self.kin().links;
+        // u = R46ᵀ e_z with θ6' = 0: n6 is u rotated by -θ6'.
+        let u = (l[4].sa * s5, l[5].ca * l[4].sa * c5 + l[5].sa * l[4].ca);
+        let uxy = norm2(u.0, u.1);
+        let mut w = Wrist { wi, c5, s5, uxy, cs6: g.o6, q5: 0.0, q6: 0.0 };
+        if uxy < FREE_TOL {
+            let frame = self.wrist_frame(&w);
+            let at = |cs6| self.planar_at(prep, sh, &frame, cs6);
+            let (px, py, _) = at(g.o6);
+            if !g.planar_reachable(px, py) {
+                // Wrist aligned: axes 2, 3, 4, 6 are parallel and θ6 trades off against the
+                // planar chain, but O4 moves on a circle with θ6 (the offset between axes 4 and
+                // 6), so θ6 = 0 may leave O4 out of the planar reach. Then θ6 puts O4 on the
+                // circle where its distance is mid-way in the reach annulus (or nearest to it).
+                w.cs6 = g.free_theta6(&at);
             }
-            // With ±90° twists u flips with sin θ5', so the second wrist has θ6' + π: one atan2 less.
-            let t6 = match (wi, g.right_twists && uxy >= FREE_TOL, first6) {
-                (1, true, Some(t)) => t + PI,
-                _ => w.cs6.1.atan2(w.cs6.0),
-            };
-            if uxy >= FREE_TOL {
-                first6 = Some(t6);
-            }
-            (w.q5, w.q6) = (wrap(t5 - l[4].offset), wrap(t6 - l[5].offset));
-            w
+        } else {
+            w.cs6 = angle_diff(u, (n6.x, n6.y));
+        }
+        // With ±90° twists u flips with sin θ5', so the second wrist has θ6' + π: one atan2 less.
+        let t6 = match (wi, g.right_twists && uxy >= FREE_TOL, *first6) {
+            (1, true, Some(t)) => t + PI,
+            _ => w.cs6.1.atan2(w.cs6.0),
         };
-        let w0 = head(0, s5, t5);
-        Some([w0, head(1, -s5, -t5)])
+        if uxy >= FREE_TOL {
+            *first6 = Some(t6);
+        }
+        (w.q5, w.q6) = (wrap(t5 - l[4].offset), wrap(t6 - l[5].offset));
+        w
     }
 
     /// `R45` and `O4 → O6` in frame 4 of a wrist root (functions of θ5 alone).
@@ -629,8 +644,8 @@ impl Robot {
         let x4 = r04.column(0);
         let phi = sh.gm.column(1).dot(&x4).atan2(sh.gm.column(0).dot(&x4));
         let roots = g.planar(px, py);
-        std::array::from_fn(|ei| {
-            let pl = roots[ei]?;
+        let elbow = |ei: usize| {
+            let pl: Planar = roots[ei]?;
             let th4 = g.s34 * (phi - pl.th2 - pl.beta);
             let q = [
                 sh.q1,
@@ -643,10 +658,12 @@ impl Robot {
             let singular = sh.sing || pl.sing || w.uxy < SINGULAR_TOL;
             let branch = 4 * sh.si + 2 * w.wi + ei;
             Some(IkSolution { q, branch: branch as u8, singular })
-        })
+        };
+        [elbow(0), elbow(1)]
     }
 
     /// Spherical family: the (up to) four solutions of a shoulder root, into `slots` by branch.
+    #[inline(always)]
     fn spherical_solutions(&self, prep: &Prepared, sh: &ShoulderRoot, slots: &mut [Option<IkSolution>; 8]) {
         let g = &self.kin().ik;
         let l = &self.kin().links;
