@@ -202,8 +202,9 @@ fn next_group(
 
 /// [`CandidateGroups`] remembered per predecessor orientation (its exact bits), for a planner
 /// that asks the same node's groups again and again: from every first configuration, and after
-/// every alternation. Groups are still generated lazily, one M at a time, so a fine posture step
-/// (hundreds of thousands of increments) costs only the groups some node asked for.
+/// every alternation. Groups are still generated lazily, one M at a time. A grid finer than
+/// [`GROUP_CACHE_MAX_INCREMENTS`] is not remembered: a failing node asks for every group, and
+/// hundreds of thousands of candidates per predecessor orientation would take gigabytes.
 pub(crate) struct GroupCache {
     increments: Vec<Increment>,
     n: usize,
@@ -225,9 +226,18 @@ impl GroupCache {
         GroupCache { increments, n, per_rpy: Mutex::new(HashMap::new()) }
     }
 
+    /// The groups of [`CandidateGroups::new`]`(prev_rpy, increments, n)`, in order: remembered
+    /// ones, or freshly generated on a fine grid.
+    pub(crate) fn groups(&self, prev_rpy: [f64; 3]) -> Box<dyn Iterator<Item = Arc<[Candidate]>> + '_> {
+        if self.increments.len() > GROUP_CACHE_MAX_INCREMENTS {
+            return Box::new(CandidateGroups::new(prev_rpy, &self.increments, self.n).map(Arc::from));
+        }
+        Box::new((0..).map_while(move |g| self.group(prev_rpy, g)))
+    }
+
     /// The `index`-th group of [`CandidateGroups::new`]`(prev_rpy, increments, n)`, or `None` past
     /// the last.
-    pub(crate) fn group(&self, prev_rpy: [f64; 3], index: usize) -> Option<Arc<[Candidate]>> {
+    fn group(&self, prev_rpy: [f64; 3], index: usize) -> Option<Arc<[Candidate]>> {
         let entry = {
             let mut map = self.per_rpy.lock().unwrap_or_else(|e| e.into_inner());
             map.entry(prev_rpy.map(f64::to_bits)).or_default().clone()
@@ -243,6 +253,10 @@ impl GroupCache {
         g.done.get(index).cloned()
     }
 }
+
+/// Increments (`8n³`) up to which [`GroupCache`] remembers groups: `n = 8`, a 22.5° posture step
+/// (the paper's 45° has 512).
+pub(crate) const GROUP_CACHE_MAX_INCREMENTS: usize = 4096;
 
 #[cfg(test)]
 mod tests {
@@ -264,6 +278,8 @@ mod tests {
                     assert_eq!(cache.group(rpy, g).as_deref(), Some(group.as_slice()), "n = {n}, group {g}");
                 }
                 assert!(cache.group(rpy, want.len()).is_none());
+                let all: Vec<Vec<Candidate>> = cache.groups(rpy).map(|g| g.to_vec()).collect();
+                assert_eq!(all, want);
             }
         }
     }

@@ -206,7 +206,7 @@ impl Context<'_> {
             let prev_pose = pose_from_xyz_rpy(positions[t - 1], prev.rpy);
             let mut reasons = Reasons::new();
             let mut chosen: Option<Chosen> = None;
-            for group in (0..).map_while(|g| self.groups.group(prev.rpy, g)) {
+            for group in self.groups.groups(prev.rpy) {
                 // A cancelled plan fails here; `plan_with` discards the failure.
                 if self.cancelled() {
                     return Err(Phase2Fail { depth: t, reasons });
