@@ -91,6 +91,29 @@ pub(crate) struct Chain {
     pub(crate) y6: Vector3<f64>,
 }
 
+/// fdlibm's reduction constants and minimax kernels of `sin` and `cos` on [-π/4, π/4], shared by
+/// [`fast_sin_cos`] and its AVX2 lanes (kept digit for digit as published).
+#[allow(clippy::excessive_precision)]
+mod fdlibm {
+    pub(super) const PIO2_HI: f64 = 1.570_796_326_734_125_614_17e+00;
+    pub(super) const PIO2_LO: f64 = 6.077_100_506_506_192_249_32e-11;
+    pub(super) const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
+    pub(super) const S1: f64 = -1.666_666_666_666_663_243_48e-01;
+    pub(super) const S2: f64 = 8.333_333_333_322_489_461_24e-03;
+    pub(super) const S3: f64 = -1.984_126_982_985_794_931_34e-04;
+    pub(super) const S4: f64 = 2.755_731_370_707_006_767_89e-06;
+    pub(super) const S5: f64 = -2.505_076_025_340_686_341_95e-08;
+    pub(super) const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+    pub(super) const C1: f64 = 4.166_666_666_666_660_190_37e-02;
+    pub(super) const C2: f64 = -1.388_888_888_887_410_957_49e-03;
+    pub(super) const C3: f64 = 2.480_158_728_947_672_941_78e-05;
+    pub(super) const C4: f64 = -2.755_731_435_139_066_330_35e-07;
+    pub(super) const C5: f64 = 2.087_572_321_298_174_827_90e-09;
+    pub(super) const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+    /// 1.5 · 2^52: `x + SHIFT - SHIFT` rounds `x` to an integer (and its low bits hold it).
+    pub(super) const SHIFT: f64 = 6_755_399_441_055_744.0;
+}
+
 /// `(sin x, cos x)` within about 1 ulp, several times faster than `f64::sin_cos` (two libm calls),
 /// which would otherwise dominate a configuration check. Reduction by multiples of π/2 with the
 /// two-part constant of fdlibm (`PIO2_HI` has 33 significant bits, so `n * PIO2_HI` is exact for the
@@ -100,26 +123,11 @@ pub(crate) struct Chain {
 #[allow(clippy::excessive_precision)]
 #[inline]
 pub(crate) fn fast_sin_cos(x: f64) -> (f64, f64) {
-    const PIO2_HI: f64 = 1.570_796_326_734_125_614_17e+00;
-    const PIO2_LO: f64 = 6.077_100_506_506_192_249_32e-11;
-    const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
-    const S1: f64 = -1.666_666_666_666_663_243_48e-01;
-    const S2: f64 = 8.333_333_333_322_489_461_24e-03;
-    const S3: f64 = -1.984_126_982_985_794_931_34e-04;
-    const S4: f64 = 2.755_731_370_707_006_767_89e-06;
-    const S5: f64 = -2.505_076_025_340_686_341_95e-08;
-    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
-    const C1: f64 = 4.166_666_666_666_660_190_37e-02;
-    const C2: f64 = -1.388_888_888_887_410_957_49e-03;
-    const C3: f64 = 2.480_158_728_947_672_941_78e-05;
-    const C4: f64 = -2.755_731_435_139_066_330_35e-07;
-    const C5: f64 = 2.087_572_321_298_174_827_90e-09;
-    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+    use fdlibm::*;
     if x.is_nan() || x.abs() >= 1_048_576.0 {
         return x.sin_cos();
     }
-    // Round to nearest by the 1.5 * 2^52 trick: `f64::round` is a libm call on baseline x86-64.
-    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    // Round to nearest by the 1.5 * 2^52 trick (`SHIFT`): `f64::round` is a libm call on baseline x86-64.
     let n = (x * INV_PIO2 + SHIFT) - SHIFT;
     let r = (x - n * PIO2_HI) - n * PIO2_LO;
     let z = r * r;
@@ -271,22 +279,7 @@ mod simd {
             }
             return (s, c);
         }
-        const PIO2_HI: f64 = 1.570_796_326_734_125_614_17e+00;
-        const PIO2_LO: f64 = 6.077_100_506_506_192_249_32e-11;
-        const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
-        const S1: f64 = -1.666_666_666_666_663_243_48e-01;
-        const S2: f64 = 8.333_333_333_322_489_461_24e-03;
-        const S3: f64 = -1.984_126_982_985_794_931_34e-04;
-        const S4: f64 = 2.755_731_370_707_006_767_89e-06;
-        const S5: f64 = -2.505_076_025_340_686_341_95e-08;
-        const S6: f64 = 1.589_690_995_211_550_102_21e-10;
-        const C1: f64 = 4.166_666_666_666_660_190_37e-02;
-        const C2: f64 = -1.388_888_888_887_410_957_49e-03;
-        const C3: f64 = 2.480_158_728_947_672_941_78e-05;
-        const C4: f64 = -2.755_731_435_139_066_330_35e-07;
-        const C5: f64 = 2.087_572_321_298_174_827_90e-09;
-        const C6: f64 = -1.135_964_755_778_819_482_65e-11;
-        const SHIFT: f64 = 6_755_399_441_055_744.0;
+        use super::fdlibm::*;
         // y = x * 2/π + 1.5 * 2^52: its low mantissa bits hold n (two's complement), so the quadrant
         // is `bits & 3` with no float-to-int conversion.
         let y = add(mul(vx, k(INV_PIO2)), k(SHIFT));
