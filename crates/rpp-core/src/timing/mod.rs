@@ -404,16 +404,22 @@ impl Timed {
                 (0..part.knots.len().saturating_sub(1))
                     .into_par_iter()
                     .with_min_len(MEASURE_CHUNK)
-                    .fold(|| (0.0f64, 0.0f64), |r, i| self.piece_ratios(part, i, r))
+                    .fold(|| (0.0f64, 0.0f64), |r, i| self.piece_ratios(part, i, r, raise))
                     .reduce(|| (0.0, 0.0), max2)
             })
             .fold((0.0, 0.0), max2)
     }
 
     /// [`Timed::measure_ratios`] over the piece from knot `i` to knot `i + 1` of `part`, raising
-    /// the running maxima `(vr, ar)`.
-    #[inline]
-    fn piece_ratios(&self, part: &Part, i: usize, (mut vr, mut ar): (f64, f64)) -> (f64, f64) {
+    /// the running maxima `(vr, ar)` by `raise(r, x, m) = max(r, x / m)`.
+    #[inline(always)]
+    fn piece_ratios(
+        &self,
+        part: &Part,
+        i: usize,
+        (mut vr, mut ar): (f64, f64),
+        raise: impl Fn(f64, f64, f64) -> f64,
+    ) -> (f64, f64) {
         let (k, next) = (part.knots[i], part.knots[i + 1]);
         let seg = &part.path.segments[k.seg];
         let h = next.t - k.t;
@@ -463,35 +469,13 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    /// The measurement as it was before the division filter and the parallel pieces.
+    /// The measurement as it was before the division filter and the parallel pieces: every
+    /// quotient divided, the pieces in order on one thread.
     fn measure_plain(t: &Timed) -> (f64, f64) {
-        let (mut vr, mut ar) = (0.0f64, 0.0f64);
-        for part in &t.parts {
-            for w in part.knots.windows(2) {
-                let (k, next) = (w[0], w[1]);
-                let seg = &part.path.segments[k.seg];
-                let h = next.t - k.t;
-                if let path::Shape::Line { dir, .. } = &seg.shape {
-                    let v = k.v.max((k.v + k.acc * h).max(0.0));
-                    for j in 0..6 {
-                        vr = vr.max((dir[j] * v).abs() / t.max_velocity[j]);
-                        ar = ar.max((dir[j] * k.acc).abs() / t.max_acceleration[j]);
-                    }
-                    continue;
-                }
-                for f in [0.0, 0.25, 0.5, 0.75, 1.0] {
-                    let tau = f * h;
-                    let s = (k.s + k.v * tau + 0.5 * k.acc * tau * tau).clamp(k.s, next.s);
-                    let v = (k.v + k.acc * tau).max(0.0);
-                    let (d1, d2) = seg.derivs(s);
-                    for j in 0..6 {
-                        vr = vr.max((d1[j] * v).abs() / t.max_velocity[j]);
-                        ar = ar.max((d1[j] * k.acc + d2[j] * v * v).abs() / t.max_acceleration[j]);
-                    }
-                }
-            }
-        }
-        (vr, ar)
+        let plain = |r: f64, x: f64, m: f64| r.max(x / m);
+        t.parts.iter().fold((0.0, 0.0), |r, part| {
+            (0..part.knots.len().saturating_sub(1)).fold(r, |r, i| t.piece_ratios(part, i, r, plain))
+        })
     }
 
     proptest! {
