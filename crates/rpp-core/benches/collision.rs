@@ -92,6 +92,14 @@ fn configuration_checks(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("with_fk", name), &qs, |b, qs| {
             b.iter(|| qs.iter().filter(|q| chk.collides(black_box(q))).count())
         });
+        // Four configurations per register (the batch path of Python's `Scene.collides`).
+        let mut hits = vec![false; qs.len()];
+        g.bench_with_input(BenchmarkId::new("with_fk_batch", name), &qs, |b, qs| {
+            b.iter(|| {
+                chk.collides_many(black_box(qs), &mut hits);
+                hits.iter().filter(|&&h| h).count()
+            })
+        });
         let envs: Vec<_> = qs.iter().map(|q| chk.envelope(q)).collect();
         g.bench_with_input(BenchmarkId::new("without_fk", name), &envs, |b, envs| {
             b.iter(|| envs.iter().filter(|e| chk.first_contact_in(black_box(e)).is_some()).count())

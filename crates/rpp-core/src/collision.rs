@@ -1311,6 +1311,91 @@ impl CollisionChecker {
         self.first_contact(q).is_some()
     }
 
+    /// [`CollisionChecker::collides`] of many configurations: `out[i]` for `qs[i]` (the two slices
+    /// of one length). With AVX2, four configurations share each register ([`Self::collides4_avx2`]).
+    ///
+    /// # Panics
+    /// When `out` and `qs` differ in length.
+    pub fn collides_many(&self, qs: &[[f64; 6]], out: &mut [bool]) {
+        assert_eq!(qs.len(), out.len(), "one answer per configuration");
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let (four, rest) = qs.split_at(qs.len() / 4 * 4);
+            let (out4, out_rest) = out.split_at_mut(four.len());
+            for (q, o) in four.chunks_exact(4).zip(out4.chunks_exact_mut(4)) {
+                let q: &[[f64; 6]; 4] = q.try_into().expect("chunks of four");
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                o.copy_from_slice(&unsafe { self.collides4_avx2(q) });
+            }
+            for (q, o) in rest.iter().zip(out_rest) {
+                *o = self.collides(q);
+            }
+            return;
+        }
+        for (q, o) in qs.iter().zip(out) {
+            *o = self.collides(q);
+        }
+    }
+
+    /// `collides` of four configurations, one per lane: their chains in one pass
+    /// (`fk::simd::chain4`), then each arm capsule against the box around all obstacles as
+    /// [`Self::first_contact_chain_avx2`] tests it, four lanes at once. A configuration whose every
+    /// capsule lies finite and apart from that box touches nothing; any other (a capsule that
+    /// reaches the box, a tool capsule, a non-finite value) takes the one-configuration path on its
+    /// own lane's chain, which is bit for bit the chain that path would compute. So each answer is
+    /// `collides`'s.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn collides4_avx2(&self, qs: &[[f64; 6]; 4]) -> [bool; 4] {
+        use crate::robot::kinematics::fk::simd::chain4;
+        use std::arch::x86_64::*;
+        let chain = chain4(&self.robot, qs);
+        let w = &self.world;
+        // Lanes (bits 0..4) that the culls alone cannot clear.
+        let mut open = if self.n_segments > self.n_arm { 0b1111 } else { 0 };
+        if open != 0b1111 {
+            let k = _mm256_set1_pd(self.safety_factor);
+            let inf = _mm256_set1_pd(f64::INFINITY);
+            let abs_mask = _mm256_set1_pd(-0.0);
+            let wlo: [__m256d; 3] = std::array::from_fn(|c| _mm256_set1_pd(w.all_lo[c]));
+            let whi: [__m256d; 3] = std::array::from_fn(|c| _mm256_set1_pd(w.all_hi[c]));
+            for i in 0..self.n_arm {
+                let def = self.segments[i];
+                let r = _mm256_set1_pd(self.segment_radius[i]);
+                let (pa, pe) = (&chain.pts[def.start as usize], &chain.pts[def.end as usize]);
+                let mut apart = _mm256_setzero_pd();
+                let mut finite = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+                for c in 0..3 {
+                    let a = pa[c];
+                    let d = _mm256_mul_pd(_mm256_sub_pd(pe[c], a), k);
+                    let b = _mm256_add_pd(a, d);
+                    let lo = _mm256_sub_pd(_mm256_min_pd(a, b), r);
+                    let hi = _mm256_add_pd(_mm256_max_pd(a, b), r);
+                    let out =
+                        _mm256_or_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(lo, whi[c]), _mm256_cmp_pd::<_CMP_LT_OQ>(hi, wlo[c]));
+                    apart = _mm256_or_pd(apart, out);
+                    let fa = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, a), inf);
+                    let fd = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, d), inf);
+                    finite = _mm256_and_pd(finite, _mm256_and_pd(fa, fd));
+                }
+                open |= !_mm256_movemask_pd(_mm256_and_pd(apart, finite)) & 0b1111;
+                if open == 0b1111 {
+                    break;
+                }
+            }
+        }
+        let mut hits = [false; 4];
+        for (lane, hit) in hits.iter_mut().enumerate() {
+            if open & (1 << lane) != 0 {
+                *hit = self.first_contact_chain_avx2(&chain.lane(lane)).is_some();
+            }
+        }
+        hits
+    }
+
     /// The first touching (capsule, obstacle) pair in chain order, then obstacle order.
     ///
     /// A non-finite `q` never passes as free: its NaN distances count as touching.
@@ -1697,5 +1782,42 @@ mod fast_path_tests {
                 prop_assert_eq!(c.first_contact_chain(&c.robot.chain(&q)), want);
             }
         }
+
+        /// The four-lane batch gives each configuration `collides`'s answer, whatever the count
+        /// (a remainder below four), the mix of free and touching ones, or a NaN in any lane.
+        #[test]
+        fn collides_many_is_collides_of_each(
+            qs in proptest::collection::vec(proptest::array::uniform6(-7.0f64..7.0), 0..11),
+            nan_at in proptest::option::weighted(0.1, (0usize..11, 0usize..6)),
+        ) {
+            let mut qs = qs;
+            if let Some((i, j)) = nan_at {
+                if let Some(q) = qs.get_mut(i) {
+                    q[j] = f64::NAN;
+                }
+            }
+            for c in checkers() {
+                let want: Vec<bool> = qs.iter().map(|q| c.first_contact_chain_scalar(&c.robot.chain_with(q)).is_some()).collect();
+                let mut got = vec![!want.first().copied().unwrap_or(false); qs.len()];
+                c.collides_many(&qs, &mut got);
+                prop_assert_eq!(got, want);
+            }
+        }
+    }
+
+    /// Random configurations of exp1's set 1 are mostly culled in all four lanes at once, but a
+    /// quarter touch: both kinds occur in one batch, so the lane bookkeeping is exercised.
+    #[test]
+    fn collides_many_on_set_1_mixes_culled_and_touching_lanes() {
+        let c = CollisionChecker::new(paper_6dof(), CollisionWorld::new(set_1()).unwrap(), CollisionModel::Full, 1.0)
+            .unwrap();
+        let mut rng = SplitMix64(7);
+        let qs: Vec<[f64; 6]> = (0..4001).map(|_| std::array::from_fn(|_| (rng.unit() * 2.0 - 1.0) * PI)).collect();
+        let want: Vec<bool> = qs.iter().map(|q| c.collides(q)).collect();
+        let hits = want.iter().filter(|&&h| h).count();
+        assert!(hits > 400 && hits < 3600, "{hits} of 4001 touch: not a mix");
+        let mut got = vec![false; qs.len()];
+        c.collides_many(&qs, &mut got);
+        assert_eq!(got, want);
     }
 }

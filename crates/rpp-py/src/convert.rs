@@ -61,6 +61,35 @@ where
     T: Copy + Send + Sync,
     F: Fn(&[f64; 6], &mut [T]) + Sync + Send,
 {
+    let each = |qs: &[[f64; 6]], out: &mut [T]| {
+        for (q, o) in qs.iter().zip(out.chunks_exact_mut(width)) {
+            f(q, o);
+        }
+    };
+    map_config_blocks_deg(py, arr, name, width, chunk, parallel_min, init, each)
+}
+
+/// Rows converted per call of a block function: a stack buffer, and a multiple of the four
+/// configurations the core checks per register.
+const BLOCK: usize = 64;
+
+/// [`map_configs_deg`] with `f` called on blocks of up to [`BLOCK`] consecutive configurations
+/// (radians) and their `width` items each, for a core function that checks several at once.
+#[allow(clippy::too_many_arguments)]
+pub fn map_config_blocks_deg<T, F>(
+    py: Python<'_>,
+    arr: &ArrayIn<'_>,
+    name: &str,
+    width: usize,
+    chunk: usize,
+    parallel_min: usize,
+    init: T,
+    f: F,
+) -> PyResult<(Vec<T>, usize, bool)>
+where
+    T: Copy + Send + Sync,
+    F: Fn(&[[f64; 6]], &mut [T]) + Sync + Send,
+{
     let a = arr.as_array();
     let (n, batched) = match a.shape() {
         [6] => (1, false),
@@ -75,13 +104,20 @@ where
     let work = || {
         guard(|| {
             Ok(par_rows(n, width, chunk, parallel_min, init, |first, out| {
-                for (r, o) in out.chunks_exact_mut(width).enumerate() {
-                    let row = &flat[(first + r) * 6..(first + r) * 6 + 6];
-                    if !row.iter().all(|v| v.is_finite()) {
+                let mut qs = [[0.0; 6]; BLOCK];
+                for (b, o) in out.chunks_mut(BLOCK * width).enumerate() {
+                    let rows = o.len() / width;
+                    let start = (first + b * BLOCK) * 6;
+                    let src = &flat[start..start + rows * 6];
+                    // A non-finite entry fails the whole call; its block is skipped.
+                    if !src.iter().all(|v| v.is_finite()) {
                         bad.store(true, Ordering::Relaxed);
                         continue;
                     }
-                    f(&std::array::from_fn(|j| row[j].to_radians()), o);
+                    for (q, row) in qs.iter_mut().zip(src.chunks_exact(6)) {
+                        *q = std::array::from_fn(|j| row[j].to_radians());
+                    }
+                    f(&qs[..rows], o);
                 }
             }))
         })

@@ -1,6 +1,6 @@
 //! `rpp.Scene`: a loaded, validated core `Scene` (SPEC §6) and its collision checker.
 
-use crate::convert::{map_configs_deg, py_to_json, ArrayIn};
+use crate::convert::{map_config_blocks_deg, map_configs_deg, py_to_json, ArrayIn};
 use crate::errors::{guard, IntoPyResult};
 use crate::robot::PyRobot;
 use numpy::ndarray::Array1;
@@ -145,8 +145,8 @@ impl PyScene {
     /// array (GIL released, spread over threads).
     fn collides<'py>(&self, py: Python<'py>, q_deg: ArrayIn<'py>) -> PyResult<Bound<'py, PyAny>> {
         let c = self.inner.checker();
-        let fill = |q: &[f64; 6], out: &mut [bool]| out[0] = c.collides(q);
-        let (out, _, batched) = map_configs_deg(py, &q_deg, "q_deg", 1, CHUNK, PARALLEL_MIN, false, fill)?;
+        let fill = |qs: &[[f64; 6]], out: &mut [bool]| c.collides_many(qs, out);
+        let (out, _, batched) = map_config_blocks_deg(py, &q_deg, "q_deg", 1, CHUNK, PARALLEL_MIN, false, fill)?;
         if batched {
             Ok(Array1::from_vec(out).into_pyarray(py).into_any())
         } else {

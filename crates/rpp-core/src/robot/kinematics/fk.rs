@@ -160,11 +160,119 @@ fn sin_cos5_scalar(x: &[f64; 5]) -> ([f64; 5], [f64; 5]) {
 /// AVX2 lanes of [`fast_sin_cos`]: each line is the scalar kernel's operation on four lanes, in the
 /// same order and without fused multiply-adds, so every lane rounds exactly as the scalar code does.
 #[cfg(target_arch = "x86_64")]
-mod simd {
+pub(crate) mod simd {
     use super::{fast_sin_cos, Chain, LinkConst};
     use crate::robot::Robot;
     use nalgebra::Vector3;
     use std::arch::x86_64::*;
+
+    /// One vector of four configurations, coordinate-major: `v[c]` holds coordinate `c` (x, y, z)
+    /// with one configuration per lane.
+    pub(crate) type V3x4 = [__m256d; 3];
+
+    /// [`Chain`] of four configurations at once, one per lane ([`chain4`]).
+    #[derive(Clone, Copy)]
+    pub(crate) struct Chain4 {
+        /// As [`Chain::pts`].
+        pub(crate) pts: [V3x4; 8],
+        /// As [`Chain::z`].
+        pub(crate) z: [V3x4; 6],
+        /// As [`Chain::x6`], [`Chain::y6`] (zero without tool geometry).
+        pub(crate) x6: V3x4,
+        pub(crate) y6: V3x4,
+    }
+
+    impl Chain4 {
+        /// The chain of lane `i` (0..4).
+        ///
+        /// # Safety
+        /// The CPU must support AVX2.
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        pub(crate) unsafe fn lane(&self, i: usize) -> Chain {
+            let get = |v: &V3x4| {
+                let mut o = [[0.0; 4]; 3];
+                for c in 0..3 {
+                    _mm256_storeu_pd(o[c].as_mut_ptr(), v[c]);
+                }
+                Vector3::new(o[0][i], o[1][i], o[2][i])
+            };
+            Chain {
+                pts: std::array::from_fn(|k| get(&self.pts[k])),
+                z: std::array::from_fn(|k| get(&self.z[k])),
+                x6: get(&self.x6),
+                y6: get(&self.y6),
+            }
+        }
+    }
+
+    /// [`chain`] of four configurations, one per lane: the same operations on every coordinate in
+    /// the same order, so each lane holds [`Robot::chain_with`] of its configuration bit for bit.
+    /// Against four calls of [`chain`] it needs no broadcast of the sines, five vector sines instead
+    /// of four vector and four scalar ones, and every lane of every register carries a coordinate.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) unsafe fn chain4(r: &Robot, qs: &[[f64; 6]; 4]) -> Chain4 {
+        let l = &r.kin().links;
+        // `q[i] + offset` rounded per lane as the scalar path rounds it.
+        let angle = |i: usize| sin_cos4_v(add(_mm256_set_pd(qs[3][i], qs[2][i], qs[1][i], qs[0][i]), k(l[i].offset)));
+        let b = r.base_rot();
+        let col = |j: usize| -> V3x4 { std::array::from_fn(|c| k(b[(c, j)])) };
+        let (mut x, mut y, mut z) = (col(0), col(1), col(2));
+        let t = r.base().translation.vector;
+        let mut p: V3x4 = std::array::from_fn(|c| k(t[c]));
+        let _ = step4(&l[0], Some(angle(0)), &mut p, &mut x, &mut y, &mut z);
+        let (o1, z1) = (p, z);
+        let _ = step4(&l[1], Some(angle(1)), &mut p, &mut x, &mut y, &mut z);
+        let (o2, z2) = (p, z);
+        let (m2, _) = step4(&l[2], Some(angle(2)), &mut p, &mut x, &mut y, &mut z);
+        let (o3, z3) = (p, z);
+        let (m3, _) = step4(&l[3], Some(angle(3)), &mut p, &mut x, &mut y, &mut z);
+        let (o4, z4) = (p, z);
+        let _ = step4(&l[4], Some(angle(4)), &mut p, &mut x, &mut y, &mut z);
+        let (o5, z5) = (p, z);
+        let x5 = x;
+        let (_, u) = step4(&l[5], None, &mut p, &mut x, &mut y, &mut z);
+        let zero = [_mm256_setzero_pd(); 3];
+        let (x6, y6) = if r.has_tool_geometry() {
+            let (s, c) = angle(5);
+            (
+                std::array::from_fn(|j| add(mul(x5[j], c), mul(u[j], s))),
+                std::array::from_fn(|j| sub(mul(u[j], c), mul(x5[j], s))),
+            )
+        } else {
+            (zero, zero)
+        };
+        Chain4 { pts: [o1, o2, o3, o4, o5, p, m2, m3], z: [z1, z2, z3, z4, z5, z], x6, y6 }
+    }
+
+    /// [`step`] on four configurations (coordinate-major lanes; `sc` is `(sin, cos)` per lane).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn step4(
+        l: &LinkConst,
+        sc: Option<(__m256d, __m256d)>,
+        p: &mut V3x4,
+        x: &mut V3x4,
+        y: &mut V3x4,
+        z: &mut V3x4,
+    ) -> (V3x4, V3x4) {
+        let (a, d, ca, sa) = (k(l.a), k(l.d), k(l.ca), k(l.sa));
+        let m: V3x4 = std::array::from_fn(|c| add(p[c], mul(x[c], a)));
+        let u: V3x4 = std::array::from_fn(|c| add(mul(y[c], ca), mul(z[c], sa)));
+        let z_next: V3x4 = std::array::from_fn(|c| sub(mul(z[c], ca), mul(y[c], sa)));
+        *p = std::array::from_fn(|c| add(m[c], mul(z_next[c], d)));
+        if let Some((s, cs)) = sc {
+            let x_next: V3x4 = std::array::from_fn(|c| add(mul(x[c], cs), mul(u[c], s)));
+            *y = std::array::from_fn(|c| sub(mul(u[c], cs), mul(x[c], s)));
+            *x = x_next;
+        }
+        *z = z_next;
+        (m, u)
+    }
 
     /// `Robot::chain_with` on `x, y, z` lanes (lane 3 carries zeros along).
     ///
@@ -268,16 +376,32 @@ mod simd {
     #[inline]
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn sin_cos4(x: &[f64; 4]) -> ([f64; 4], [f64; 4]) {
-        let vx = _mm256_loadu_pd(x.as_ptr());
+        let (s, c) = sin_cos4_v(_mm256_loadu_pd(x.as_ptr()));
+        let (mut so, mut co) = ([0.0; 4], [0.0; 4]);
+        _mm256_storeu_pd(so.as_mut_ptr(), s);
+        _mm256_storeu_pd(co.as_mut_ptr(), c);
+        (so, co)
+    }
+
+    /// [`sin_cos4`] in registers.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[allow(clippy::excessive_precision)]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sin_cos4_v(vx: __m256d) -> (__m256d, __m256d) {
         // NaN or |x| >= 2^20 in any lane: the scalar function (which defers to the standard library).
         let ax = _mm256_andnot_pd(_mm256_set1_pd(-0.0), vx);
         let in_range = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, _mm256_set1_pd(1_048_576.0));
         if _mm256_movemask_pd(in_range) != 0b1111 {
+            let mut x = [0.0; 4];
+            _mm256_storeu_pd(x.as_mut_ptr(), vx);
             let (mut s, mut c) = ([0.0; 4], [0.0; 4]);
             for i in 0..4 {
                 (s[i], c[i]) = super::fast_sin_cos(x[i]);
             }
-            return (s, c);
+            return (_mm256_loadu_pd(s.as_ptr()), _mm256_loadu_pd(c.as_ptr()));
         }
         use super::fdlibm::*;
         // y = x * 2/π + 1.5 * 2^52: its low mantissa bits hold n (two's complement), so the quadrant
@@ -309,10 +433,7 @@ mod simd {
         let q1 = _mm256_add_epi64(quadrant, _mm256_set1_epi64x(1));
         let neg_c = bit_set(q1, 2);
         let c = _mm256_xor_pd(c, _mm256_and_pd(neg_c, sign));
-        let (mut so, mut co) = ([0.0; 4], [0.0; 4]);
-        _mm256_storeu_pd(so.as_mut_ptr(), s);
-        _mm256_storeu_pd(co.as_mut_ptr(), c);
-        (so, co)
+        (s, c)
     }
 
     #[inline]
@@ -607,6 +728,37 @@ mod simd_tests {
             let (got, want) = (robot.chain(&q), chain_reference(&robot, &q));
             prop_assert_eq!(chain_bits(&got), chain_bits(&want));
             prop_assert_eq!(chain_bits(&robot.chain_with(&q)), chain_bits(&want));
+        }
+
+        /// Each lane of the four-configuration chain is the one-configuration chain bit for bit
+        /// (tool and base included, and an angle beyond the vector sines' range in some lanes).
+        #[test]
+        fn chain4_lanes_are_the_chain_bit_for_bit(
+            qs in proptest::array::uniform4(proptest::array::uniform6(-7.0f64..7.0)),
+            name in proptest::sample::select(vec!["paper-6dof", "ur5", "puma560", "kr6-r900-sixx"]),
+            tool in proptest::bool::ANY,
+            odd in proptest::option::weighted(0.1, (0usize..4, 0usize..6, proptest::sample::select(vec![f64::NAN, 3e7, -0.0]))),
+        ) {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                let mut qs = qs;
+                if let Some((i, j, v)) = odd {
+                    qs[i][j] = v;
+                }
+                let mut robot = Robot::preset(name).expect("preset");
+                if tool {
+                    let t = Isometry3::new(Vector3::new(0.01, 0.02, 0.2), Vector3::new(0.1, 0.2, 0.3));
+                    robot = robot.with_tool(t).unwrap().with_tool_geometry(0.05, Vec::new()).unwrap();
+                    robot = robot.with_base(Isometry3::new(Vector3::new(0.3, -0.2, 0.5), Vector3::new(0.2, 0.1, 0.4))).unwrap();
+                }
+                // SAFETY: checked just above.
+                let four = unsafe { simd::chain4(&robot, &qs) };
+                for (i, q) in qs.iter().enumerate() {
+                    // SAFETY: as above.
+                    let lane = unsafe { four.lane(i) };
+                    prop_assert_eq!(chain_bits(&lane), chain_bits(&chain_reference(&robot, q)), "lane {}", i);
+                }
+            }
         }
     }
 
