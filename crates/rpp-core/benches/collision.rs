@@ -121,6 +121,26 @@ fn configuration_checks(c: &mut Criterion) {
         b.iter(|| qs.iter().filter(|q| check_configuration(&chk, black_box(q), 1e-3).is_ok()).count())
     });
     g.finish();
+
+    // The same checks on 65,536 configurations: too many for the branch predictor to learn the
+    // outcomes of a repeated batch, as it partly learns those of the 1,000 above (each
+    // configuration is new to it, as in a Python batch of fresh samples).
+    let fresh = random_qs(65_536, 3);
+    let chk = checker(CollisionModel::Full);
+    let mut g = c.benchmark_group("collision/set1_fresh");
+    g.throughput(Throughput::Elements(fresh.len() as u64));
+    g.sample_size(20);
+    g.bench_with_input(BenchmarkId::new("with_fk", "full"), &fresh, |b, qs| {
+        b.iter(|| qs.iter().filter(|q| chk.collides(black_box(q))).count())
+    });
+    let mut hits = vec![false; fresh.len()];
+    g.bench_with_input(BenchmarkId::new("with_fk_batch", "full"), &fresh, |b, qs| {
+        b.iter(|| {
+            chk.collides_many(black_box(qs), &mut hits);
+            hits.iter().filter(|&&h| h).count()
+        })
+    });
+    g.finish();
 }
 
 /// A configuration whose 1 m straight move along +x (orientation kept) is valid against set 1.

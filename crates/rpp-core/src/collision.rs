@@ -1354,9 +1354,9 @@ impl CollisionChecker {
         use std::arch::x86_64::*;
         let chain = chain4(&self.robot, qs);
         let w = &self.world;
-        // Lanes (bits 0..4) that the culls alone cannot clear.
-        let mut open = if self.n_segments > self.n_arm { 0b1111 } else { 0 };
-        if open != 0b1111 {
+        // Per arm capsule, the lanes (bits 0..4) whose capsule the cull does not clear.
+        let mut uncleared = [0u8; MAX_ARM_SEGMENTS];
+        {
             let k = _mm256_set1_pd(self.safety_factor);
             let inf = _mm256_set1_pd(f64::INFINITY);
             let abs_mask = _mm256_set1_pd(-0.0);
@@ -1381,16 +1381,29 @@ impl CollisionChecker {
                     let fd = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, d), inf);
                     finite = _mm256_and_pd(finite, _mm256_and_pd(fa, fd));
                 }
-                open |= !_mm256_movemask_pd(_mm256_and_pd(apart, finite)) & 0b1111;
-                if open == 0b1111 {
+                uncleared[i] = (!_mm256_movemask_pd(_mm256_and_pd(apart, finite)) & 0b1111) as u8;
+            }
+        }
+        let uncleared = &uncleared[..self.n_arm];
+        let tool = self.n_segments > self.n_arm;
+        let open = uncleared.iter().fold(if tool { 0b1111 } else { 0 }, |a, &u| a | u);
+        let mut hits = [false; 4];
+        for (lane, hit) in hits.iter_mut().enumerate() {
+            if open & (1 << lane) == 0 {
+                continue;
+            }
+            // The capsules the cull left, in chain order, then the tool's: what
+            // `first_contact_chain_avx2` tests on this chain.
+            let chain = chain.lane(lane);
+            for (i, &u) in uncleared.iter().enumerate() {
+                if u & (1 << lane) != 0 && self.segment_contact(&self.hot_segment(&chain, i)).is_some() {
+                    *hit = true;
                     break;
                 }
             }
-        }
-        let mut hits = [false; 4];
-        for (lane, hit) in hits.iter_mut().enumerate() {
-            if open & (1 << lane) != 0 {
-                *hit = self.first_contact_chain_avx2(&chain.lane(lane)).is_some();
+            if !*hit && tool {
+                *hit =
+                    (self.n_arm..self.n_segments).any(|k| self.segment_contact(&self.hot_segment(&chain, k)).is_some());
             }
         }
         hits
