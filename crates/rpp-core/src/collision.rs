@@ -1279,6 +1279,13 @@ impl CollisionChecker {
             let a = pts[O6 as usize] + x6 * t.a.x + y6 * t.a.y + z6 * t.a.z;
             (a, (x6 * t.d.x + y6 * t.d.y + z6 * t.d.z) * self.safety_factor)
         };
+        self.hot_from(k, a, d)
+    }
+
+    /// Segment `k` from its start `a` and its (lengthened) direction `d`.
+    #[inline(always)]
+    fn hot_from(&self, k: usize, a: Vector3<f64>, d: Vector3<f64>) -> HotSegment {
+        let def = self.segments[k];
         let r = self.segment_radius[k];
         let b = a + d;
         HotSegment {
@@ -1393,15 +1400,22 @@ impl CollisionChecker {
                 continue;
             }
             // The capsules the cull left, in chain order, then the tool's: what
-            // `first_contact_chain_avx2` tests on this chain.
-            let chain = chain.lane(lane);
+            // `first_contact_chain_avx2` tests on this lane's chain (the arm capsules built from
+            // their two points as `hot_segment` builds them).
             for (i, &u) in uncleared.iter().enumerate() {
-                if u & (1 << lane) != 0 && self.segment_contact(&self.hot_segment(&chain, i)).is_some() {
+                if u & (1 << lane) == 0 {
+                    continue;
+                }
+                let def = self.segments[i];
+                let a = chain.point(def.start as usize, lane);
+                let d = (chain.point(def.end as usize, lane) - a) * self.safety_factor;
+                if self.segment_contact(&self.hot_from(i, a, d)).is_some() {
                     *hit = true;
                     break;
                 }
             }
             if !*hit && tool {
+                let chain = chain.lane(lane);
                 *hit =
                     (self.n_arm..self.n_segments).any(|k| self.segment_contact(&self.hot_segment(&chain, k)).is_some());
             }

@@ -109,8 +109,9 @@ where
                     let rows = o.len() / width;
                     let start = (first + b * BLOCK) * 6;
                     let src = &flat[start..start + rows * 6];
-                    // A non-finite entry fails the whole call; its block is skipped.
-                    if !src.iter().all(|v| v.is_finite()) {
+                    // A non-finite entry fails the whole call; its block is skipped. (A fold, not
+                    // `all`: without the early exit the test vectorises.)
+                    if !src.iter().fold(true, |ok, v| ok & v.is_finite()) {
                         bad.store(true, Ordering::Relaxed);
                         continue;
                     }

@@ -183,6 +183,20 @@ pub(crate) mod simd {
     }
 
     impl Chain4 {
+        /// Point `k` ([`Chain::pts`] order) of lane `i` (0..4).
+        ///
+        /// # Safety
+        /// The CPU must support AVX2.
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        pub(crate) unsafe fn point(&self, k: usize, i: usize) -> Vector3<f64> {
+            let mut o = [[0.0; 4]; 3];
+            for (c, v) in o.iter_mut().zip(&self.pts[k]) {
+                _mm256_storeu_pd(c.as_mut_ptr(), *v);
+            }
+            Vector3::new(o[0][i], o[1][i], o[2][i])
+        }
+
         /// The chain of lane `i` (0..4).
         ///
         /// # Safety
@@ -217,8 +231,23 @@ pub(crate) mod simd {
     #[target_feature(enable = "avx2")]
     pub(crate) unsafe fn chain4(r: &Robot, qs: &[[f64; 6]; 4]) -> Chain4 {
         let l = &r.kin().links;
-        // `q[i] + offset` rounded per lane as the scalar path rounds it.
-        let angle = |i: usize| sin_cos4_v(add(_mm256_set_pd(qs[3][i], qs[2][i], qs[1][i], qs[0][i]), k(l[i].offset)));
+        // `q[i] + offset` rounded per lane as the scalar path rounds it; the five sines of the arm
+        // side by side when every lane is in the kernel's range (they are independent).
+        let xs: [__m256d; 6] =
+            std::array::from_fn(|i| add(_mm256_set_pd(qs[3][i], qs[2][i], qs[1][i], qs[0][i]), k(l[i].offset)));
+        let sc: [(__m256d, __m256d); 5] = if xs[..5].iter().all(|&x| in_kernel_range(x)) {
+            // Written out: through `from_fn`'s closure the kernel was not inlined.
+            [
+                sin_cos4_kernel(xs[0]),
+                sin_cos4_kernel(xs[1]),
+                sin_cos4_kernel(xs[2]),
+                sin_cos4_kernel(xs[3]),
+                sin_cos4_kernel(xs[4]),
+            ]
+        } else {
+            std::array::from_fn(|i| sin_cos4_v(xs[i]))
+        };
+        let angle = |i: usize| if i < 5 { sc[i] } else { sin_cos4_v(xs[i]) };
         let b = r.base_rot();
         let col = |j: usize| -> V3x4 { std::array::from_fn(|c| k(b[(c, j)])) };
         let (mut x, mut y, mut z) = (col(0), col(1), col(2));
@@ -392,9 +421,7 @@ pub(crate) mod simd {
     #[target_feature(enable = "avx2")]
     unsafe fn sin_cos4_v(vx: __m256d) -> (__m256d, __m256d) {
         // NaN or |x| >= 2^20 in any lane: the scalar function (which defers to the standard library).
-        let ax = _mm256_andnot_pd(_mm256_set1_pd(-0.0), vx);
-        let in_range = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, _mm256_set1_pd(1_048_576.0));
-        if _mm256_movemask_pd(in_range) != 0b1111 {
+        if !in_kernel_range(vx) {
             let mut x = [0.0; 4];
             _mm256_storeu_pd(x.as_mut_ptr(), vx);
             let (mut s, mut c) = ([0.0; 4], [0.0; 4]);
@@ -403,6 +430,23 @@ pub(crate) mod simd {
             }
             return (_mm256_loadu_pd(s.as_ptr()), _mm256_loadu_pd(c.as_ptr()));
         }
+        sin_cos4_kernel(vx)
+    }
+
+    /// All four lanes of `x` finite and below 2^20 in magnitude: the range of [`sin_cos4_kernel`].
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn in_kernel_range(vx: __m256d) -> bool {
+        let ax = _mm256_andnot_pd(_mm256_set1_pd(-0.0), vx);
+        _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(ax, _mm256_set1_pd(1_048_576.0))) == 0b1111
+    }
+
+    /// The lanes of [`super::fast_sin_cos`]'s kernel, for `x` in [`in_kernel_range`]: no branch, so
+    /// several of them inline side by side.
+    #[allow(clippy::excessive_precision)]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sin_cos4_kernel(vx: __m256d) -> (__m256d, __m256d) {
         use super::fdlibm::*;
         // y = x * 2/π + 1.5 * 2^52: its low mantissa bits hold n (two's complement), so the quadrant
         // is `bits & 3` with no float-to-int conversion.
