@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import time
 from pathlib import Path
 
@@ -90,6 +91,19 @@ def main() -> None:
     ]:
         t = best_of(args.repeat, lambda: [f() for _ in range(n)])
         print(f"latency {name:12s} {t / n * 1e6:7.2f} µs/call")
+
+    # A whole plan from Python against the core's own clock for it (`metrics.total_time_s`): what
+    # the binding adds (a wait that polled every 20 ms rounded each plan up to a multiple of it).
+    plan_scene = rpp.Scene.from_toml(ROOT / "scenes" / "exp1.toml", search="astar")
+    walls, cores = [], []
+    for _ in range(max(args.repeat, 10)):
+        t0 = time.perf_counter()
+        p = rpp.plan(plan_scene)
+        walls.append(time.perf_counter() - t0)
+        cores.append(p.metrics["total_time_s"])
+    wall, core = statistics.median(walls), statistics.median(cores)
+    print(f"plan exp1 (A*): {wall * 1e3:6.2f} ms from Python, {core * 1e3:6.2f} ms in the core "
+          f"(binding adds {(wall - core) * 1e3:.2f} ms)")
 
 
 if __name__ == "__main__":

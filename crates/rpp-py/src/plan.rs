@@ -15,6 +15,7 @@ use rpp_core::planner::{
 };
 use rpp_core::search::dyna_q::EpisodeStats;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError};
 use std::sync::Mutex;
 use std::time::Duration;
 
@@ -220,8 +221,13 @@ pub fn plan(py: Python<'_>, scene: &PyScene, progress: Option<Py<PyAny>>, thread
     let result = py.detach(|| {
         std::thread::scope(|scope| {
             // Planning runs on a thread of its own so that this (main) thread can run Python's
-            // signal handlers while it waits: they only ever run on the main thread.
+            // signal handlers while it waits: they only ever run on the main thread. The worker
+            // says when it is done, so the wait ends then (a plain sleep between polls rounded every
+            // plan up to a multiple of the poll interval: exp1's 6 ms took 20 ms from Python).
+            let (done_tx, done_rx) = mpsc::channel::<()>();
             let worker = scope.spawn(|| {
+                // Moved in, so that it drops with this thread, also on a panic.
+                let done_tx = done_tx;
                 let mut report = |p: PlanProgress| {
                     let Some(cb) = &progress else { return };
                     if cancel.load(Ordering::Relaxed) {
@@ -248,10 +254,12 @@ pub fn plan(py: Python<'_>, scene: &PyScene, progress: Option<Py<PyAny>>, thread
                     progress: if progress.is_some() { Some(&mut report) } else { None },
                     cancel: Some(&cancel),
                 };
-                guard(|| plan_with(s, options))
+                let result = guard(|| plan_with(s, options));
+                // (A worker that panics drops the sender instead: the wait ends on the disconnect.)
+                let _ = done_tx.send(());
+                result
             });
-            while !worker.is_finished() {
-                std::thread::sleep(SIGNAL_POLL);
+            while let Err(RecvTimeoutError::Timeout) = done_rx.recv_timeout(SIGNAL_POLL) {
                 if let Err(e) = Python::attach(|py| py.check_signals()) {
                     stop_with(e);
                 }
