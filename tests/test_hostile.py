@@ -116,6 +116,15 @@ def test_sigint_stops_a_plan_with_a_progress_callback() -> None:
     assert took < 2.0
 
 
+def test_sigint_stops_plan_many() -> None:
+    # Three plans of minutes each: without the signal reaching the core the call would run on.
+    code = LONG_PLAN.replace("rpp.plan(scene{extra})", "rpp.plan_many([scene, scene, scene])")
+    r, took = _interrupt_after(code, 1.0)
+    assert r.returncode == 7, r.stderr
+    assert "interrupted" in r.stdout
+    assert took < 2.0
+
+
 def test_a_raising_progress_callback_cancels_the_plan() -> None:
     scene = rpp.Scene.from_toml(str(EXP3), episodes=10**6, early_stop=False)
     calls = []

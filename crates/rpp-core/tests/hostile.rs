@@ -184,3 +184,34 @@ fn speed_limits_that_overflow_the_timing_are_refused() {
     assert!(!plan.to_json().contains("null,\n      null"), "no null limits in the JSON");
     let _ = SearchKind::Astar;
 }
+
+#[test]
+fn cancel_stops_plan_many() {
+    // Four plans of 10^6 Dyna-Q episodes each (minutes in all): the cancel stops the ones under way
+    // and starts none of the rest.
+    let long = exp3(&[
+        ("planner.search", "dyna-q".into()),
+        ("planner.episodes", 1_000_000.into()),
+        ("planner.early_stop", false.into()),
+    ])
+    .unwrap();
+    let problems = vec![long.clone(), long.clone(), long.clone(), long];
+    let cancel = AtomicBool::new(false);
+    std::thread::scope(|s| {
+        let worker = s.spawn(|| {
+            let r = rpp_core::planner::plan_many_with(&problems, Some(2), None, Some(&cancel));
+            (r, Instant::now())
+        });
+        std::thread::sleep(Duration::from_millis(500));
+        cancel.store(true, Ordering::Relaxed);
+        let set_at = Instant::now();
+        let (r, done) = worker.join().unwrap();
+        assert!(matches!(r, Err(RppError::Cancelled)), "{:?}", r.map(|_| ()));
+        let took = done.saturating_duration_since(set_at);
+        assert!(took < Duration::from_millis(1000), "took {took:?} after the cancel");
+    });
+    // Without a cancel the call is plan_many: a quick problem plans.
+    let quick = exp3(&[]).unwrap();
+    let out = rpp_core::planner::plan_many_with(std::slice::from_ref(&quick), Some(1), None, None).unwrap();
+    assert!(out[0].clone().into_result().is_ok());
+}

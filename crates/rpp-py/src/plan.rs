@@ -10,8 +10,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rpp_core::plan::{Outcome, Plan};
 use rpp_core::planner::{
-    check as check_problem, plan_many as core_plan_many, plan_with, with_threads, work_budget, PlanOptions,
-    PlanProgress, Reachability,
+    check as check_problem, plan_many_with, plan_with, with_threads, work_budget, PlanOptions, PlanProgress,
+    Reachability,
 };
 use rpp_core::search::dyna_q::EpisodeStats;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -211,63 +211,39 @@ pub fn plan(py: Python<'_>, scene: &PyScene, progress: Option<Py<PyAny>>, thread
     }
     // The core's work estimate; above the hard budget `plan_with` refuses (a SceneError) below.
     warn_work_budget(py, s)?;
-    let cancel = AtomicBool::new(false);
-    // The first Python exception (from `progress` or a signal handler); it cancels the plan.
-    let raised: Mutex<Option<PyErr>> = Mutex::new(None);
-    let stop_with = |e: PyErr| {
-        raised.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(e);
-        cancel.store(true, Ordering::Relaxed);
-    };
+    let stop = Interrupt::default();
     let result = py.detach(|| {
-        std::thread::scope(|scope| {
-            // Planning runs on a thread of its own so that this (main) thread can run Python's
-            // signal handlers while it waits: they only ever run on the main thread. The worker
-            // says when it is done, so the wait ends then (a plain sleep between polls rounded every
-            // plan up to a multiple of the poll interval: exp1's 6 ms took 20 ms from Python).
-            let (done_tx, done_rx) = mpsc::channel::<()>();
-            let worker = scope.spawn(|| {
-                // Moved in, so that it drops with this thread, also on a panic.
-                let done_tx = done_tx;
-                let mut report = |p: PlanProgress| {
-                    let Some(cb) = &progress else { return };
-                    if cancel.load(Ordering::Relaxed) {
-                        return;
-                    }
-                    let outcome = Python::attach(|py| -> PyResult<()> {
-                        let d = PyDict::new(py);
-                        d.set_item("stage", p.stage.as_str())?;
-                        d.set_item("done", p.done)?;
-                        d.set_item("total", p.total)?;
-                        d.set_item("run", p.run)?;
-                        d.set_item("episode", p.episode)?;
-                        d.set_item("episodes", p.episodes)?;
-                        d.set_item("greedy_steps", p.greedy_steps)?;
-                        cb.call1(py, (d,))?;
-                        Ok(())
-                    });
-                    if let Err(e) = outcome {
-                        stop_with(e);
-                    }
-                };
-                let options = PlanOptions {
-                    threads,
-                    progress: if progress.is_some() { Some(&mut report) } else { None },
-                    cancel: Some(&cancel),
-                };
-                let result = guard(|| plan_with(s, options));
-                // (A worker that panics drops the sender instead: the wait ends on the disconnect.)
-                let _ = done_tx.send(());
-                result
-            });
-            while let Err(RecvTimeoutError::Timeout) = done_rx.recv_timeout(SIGNAL_POLL) {
-                if let Err(e) = Python::attach(|py| py.check_signals()) {
-                    stop_with(e);
+        beside_signal_handlers(&stop, || {
+            let mut report = |p: PlanProgress| {
+                let Some(cb) = &progress else { return };
+                if stop.cancel.load(Ordering::Relaxed) {
+                    return;
                 }
-            }
-            worker.join().unwrap_or_else(|_| Err(CallError::Panic("the planning thread panicked".into())))
+                let outcome = Python::attach(|py| -> PyResult<()> {
+                    let d = PyDict::new(py);
+                    d.set_item("stage", p.stage.as_str())?;
+                    d.set_item("done", p.done)?;
+                    d.set_item("total", p.total)?;
+                    d.set_item("run", p.run)?;
+                    d.set_item("episode", p.episode)?;
+                    d.set_item("episodes", p.episodes)?;
+                    d.set_item("greedy_steps", p.greedy_steps)?;
+                    cb.call1(py, (d,))?;
+                    Ok(())
+                });
+                if let Err(e) = outcome {
+                    stop.raise(e);
+                }
+            };
+            let options = PlanOptions {
+                threads,
+                progress: if progress.is_some() { Some(&mut report) } else { None },
+                cancel: Some(&stop.cancel),
+            };
+            guard(|| plan_with(s, options))
         })
     });
-    if let Some(e) = raised.into_inner().unwrap_or_else(|p| p.into_inner()) {
+    if let Some(e) = stop.take() {
         return Err(e);
     }
     match result? {
@@ -278,6 +254,55 @@ pub fn plan(py: Python<'_>, scene: &PyScene, progress: Option<Py<PyAny>>, thread
 
 /// How often a waiting `plan` runs Python's signal handlers: well inside the 0.2 s a Ctrl-C may take.
 const SIGNAL_POLL: Duration = Duration::from_millis(20);
+
+/// What stops a plan from Python: the first Python exception (from `progress` or a signal
+/// handler), which also sets the core's cancel flag.
+#[derive(Default)]
+struct Interrupt {
+    cancel: AtomicBool,
+    raised: Mutex<Option<PyErr>>,
+}
+
+impl Interrupt {
+    /// Keeps `e` (unless one came first) and cancels the work.
+    fn raise(&self, e: PyErr) {
+        self.raised.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(e);
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+
+    /// The exception that stopped the work, if any.
+    fn take(self) -> Option<PyErr> {
+        self.raised.into_inner().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+/// Runs `work` (with the GIL released) on a thread of its own, so that this thread, Python's main
+/// one, runs Python's signal handlers while it waits: they only ever run there, so Ctrl-C reaches
+/// the work only this way (a handler's exception goes to `stop`). The worker says when it is done,
+/// so the wait ends then (a plain sleep between polls rounded every plan up to a multiple of the
+/// poll interval: exp1's 6 ms took 20 ms from Python).
+fn beside_signal_handlers<T: Send>(
+    stop: &Interrupt,
+    work: impl FnOnce() -> Result<T, CallError> + Send,
+) -> Result<T, CallError> {
+    std::thread::scope(|scope| {
+        let (done_tx, done_rx) = mpsc::channel::<()>();
+        let worker = scope.spawn(|| {
+            // Moved in, so that it drops with this thread, also on a panic.
+            let done_tx = done_tx;
+            let result = work();
+            let _ = done_tx.send(());
+            result
+        });
+        // (A worker that panicked dropped the sender: the wait ends on the disconnect.)
+        while let Err(RecvTimeoutError::Timeout) = done_rx.recv_timeout(SIGNAL_POLL) {
+            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                stop.raise(e);
+            }
+        }
+        worker.join().unwrap_or_else(|_| Err(CallError::Panic("the planning thread panicked".into())))
+    })
+}
 
 /// What the planner makes of a scene without planning (as `rpp check`): the lattice, the states
 /// blocked by obstacles and by pruning, and how many IK solutions at the start and the target pass
@@ -320,6 +345,7 @@ pub fn check<'py>(py: Python<'py>, scene: &PyScene) -> PyResult<Bound<'py, PyDic
 /// each scene, its `Plan` or the `PlanningError` (returned, not raised) — each the same as
 /// `rpp.plan(scene)` alone. `threads` sets the Rayon threads shared by all scenes. Work budget as
 /// `plan`: a `UserWarning` per scene above the soft one, `SceneError` if any is above the hard one.
+/// Ctrl-C stops the plans under way and those not started (`KeyboardInterrupt`), as in `plan`.
 #[pyfunction]
 #[pyo3(signature = (scenes, threads = None))]
 pub fn plan_many(py: Python<'_>, scenes: Vec<PyRef<'_, PyScene>>, threads: Option<usize>) -> PyResult<Vec<Py<PyAny>>> {
@@ -328,8 +354,14 @@ pub fn plan_many(py: Python<'_>, scenes: Vec<PyRef<'_, PyScene>>, threads: Optio
     for p in &problems {
         warn_work_budget(py, p)?;
     }
-    let outcomes = py.detach(|| guard(|| core_plan_many(&problems, threads, None)))?;
-    outcomes
+    let stop = Interrupt::default();
+    let outcomes = py.detach(|| {
+        beside_signal_handlers(&stop, || guard(|| plan_many_with(&problems, threads, None, Some(&stop.cancel))))
+    });
+    if let Some(e) = stop.take() {
+        return Err(e);
+    }
+    outcomes?
         .into_iter()
         .map(|o| match o {
             Outcome::Planned(p) => Ok(Py::new(py, PyPlan { inner: p })?.into_any()),

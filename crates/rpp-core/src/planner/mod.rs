@@ -141,23 +141,44 @@ pub fn plan_many(
     threads: Option<usize>,
     done: Option<&(dyn Fn(usize) + Sync)>,
 ) -> Result<Vec<Outcome>> {
+    plan_many_with(problems, threads, done, None)
+}
+
+/// [`plan_many`] that another thread can stop by setting `cancel` (Python's Ctrl-C): the plans
+/// under way stop as [`PlanOptions::cancel`] says, those not started yet are not started, and the
+/// call returns [`RppError::Cancelled`].
+pub fn plan_many_with(
+    problems: &[Problem],
+    threads: Option<usize>,
+    done: Option<&(dyn Fn(usize) + Sync)>,
+    cancel: Option<&AtomicBool>,
+) -> Result<Vec<Outcome>> {
     let finished = std::sync::atomic::AtomicUsize::new(0);
     for p in problems {
         work_budget(p)?;
     }
-    with_threads(threads, || {
+    let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    let outcomes: Vec<Option<Outcome>> = with_threads(threads, || {
         Ok(problems
             .par_iter()
             .map(|p| {
-                let outcome = Context::new(p, None).run(None);
+                if cancelled() {
+                    return None;
+                }
+                let outcome = Context::new(p, cancel).run(None);
                 let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 if let Some(cb) = done {
                     cb(n);
                 }
-                outcome
+                Some(outcome)
             })
             .collect())
-    })
+    })?;
+    // A cancelled plan bails out with whatever failure was at hand: none of them is an answer.
+    if cancelled() {
+        return Err(RppError::Cancelled);
+    }
+    Ok(outcomes.into_iter().map(|o| o.expect("every problem was planned")).collect())
 }
 
 /// Phase 2 of one Phase-1 path by each method (SPEC §8.1), for tests, benchmarks and `rpp paper`.
