@@ -1369,7 +1369,7 @@ impl CollisionChecker {
             let abs_mask = _mm256_set1_pd(-0.0);
             let wlo: [__m256d; 3] = std::array::from_fn(|c| _mm256_set1_pd(w.all_lo[c]));
             let whi: [__m256d; 3] = std::array::from_fn(|c| _mm256_set1_pd(w.all_hi[c]));
-            for i in 0..self.n_arm {
+            for (i, out) in uncleared.iter_mut().enumerate().take(self.n_arm) {
                 let def = self.segments[i];
                 let r = _mm256_set1_pd(self.segment_radius[i]);
                 let (pa, pe) = (&chain.pts[def.start as usize], &chain.pts[def.end as usize]);
@@ -1381,14 +1381,14 @@ impl CollisionChecker {
                     let b = _mm256_add_pd(a, d);
                     let lo = _mm256_sub_pd(_mm256_min_pd(a, b), r);
                     let hi = _mm256_add_pd(_mm256_max_pd(a, b), r);
-                    let out =
+                    let off =
                         _mm256_or_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(lo, whi[c]), _mm256_cmp_pd::<_CMP_LT_OQ>(hi, wlo[c]));
-                    apart = _mm256_or_pd(apart, out);
+                    apart = _mm256_or_pd(apart, off);
                     let fa = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, a), inf);
                     let fd = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, d), inf);
                     finite = _mm256_and_pd(finite, _mm256_and_pd(fa, fd));
                 }
-                uncleared[i] = (!_mm256_movemask_pd(_mm256_and_pd(apart, finite)) & 0b1111) as u8;
+                *out = (!_mm256_movemask_pd(_mm256_and_pd(apart, finite)) & 0b1111) as u8;
             }
         }
         let uncleared = &uncleared[..self.n_arm];
