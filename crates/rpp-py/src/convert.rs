@@ -40,43 +40,33 @@ pub fn configs_deg(arr: &ArrayIn<'_>, name: &str) -> PyResult<(Vec<[f64; 6]>, bo
     Ok((qs, batched))
 }
 
-/// Runs `f` on each configuration of a `(6,)` or `(N, 6)` array in degrees (radians passed on),
-/// each writing its `width` items of one fresh output (preset to `init`); batches of `parallel_min`
-/// or more run with the GIL released, `chunk` rows per Rayon task. Same checks and messages as
-/// [`configs_deg`]: a non-finite entry is reported (the first one) and `f` never sees it.
-///
-/// Returns the output, the row count and whether the input was a batch.
-#[allow(clippy::too_many_arguments)]
-pub fn map_configs_deg<T, F>(
-    py: Python<'_>,
-    arr: &ArrayIn<'_>,
-    name: &str,
+/// A per-configuration function `f(q, out)` (each writing its `width` items) as the block function
+/// [`map_configs_deg`] calls.
+pub fn each<T>(
     width: usize,
-    chunk: usize,
-    parallel_min: usize,
-    init: T,
-    f: F,
-) -> PyResult<(Vec<T>, usize, bool)>
-where
-    T: Copy + Send + Sync,
-    F: Fn(&[f64; 6], &mut [T]) + Sync + Send,
-{
-    let each = |qs: &[[f64; 6]], out: &mut [T]| {
+    f: impl Fn(&[f64; 6], &mut [T]) + Sync + Send,
+) -> impl Fn(&[[f64; 6]], &mut [T]) + Sync + Send {
+    move |qs, out| {
         for (q, o) in qs.iter().zip(out.chunks_exact_mut(width)) {
             f(q, o);
         }
-    };
-    map_config_blocks_deg(py, arr, name, width, chunk, parallel_min, init, each)
+    }
 }
 
 /// Rows converted per call of a block function: a stack buffer, and a multiple of the four
 /// configurations the core checks per register.
 const BLOCK: usize = 64;
 
-/// [`map_configs_deg`] with `f` called on blocks of up to [`BLOCK`] consecutive configurations
-/// (radians) and their `width` items each, for a core function that checks several at once.
+/// Runs `f` on the configurations of a `(6,)` or `(N, 6)` array in degrees (radians passed on), in
+/// blocks of up to [`BLOCK`] consecutive ones with their `width` items each of one fresh output
+/// (preset to `init`), so a core function can check several at once ([`each`] makes one from a
+/// per-configuration function). Batches of `parallel_min` or more run with the GIL released,
+/// `chunk` rows per Rayon task. Same checks and messages as [`configs_deg`]: a non-finite entry is
+/// reported (the first one) and `f` never sees it.
+///
+/// Returns the output, the row count and whether the input was a batch.
 #[allow(clippy::too_many_arguments)]
-pub fn map_config_blocks_deg<T, F>(
+pub fn map_configs_deg<T, F>(
     py: Python<'_>,
     arr: &ArrayIn<'_>,
     name: &str,

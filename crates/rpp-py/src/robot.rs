@@ -2,7 +2,8 @@
 
 use crate::batch::{par_rows2, row_major};
 use crate::convert::{
-    config_deg, configs_array_deg, map_configs_deg, pose_array, pose_from_rows, pose_rows, poses, poses_array, ArrayIn,
+    config_deg, configs_array_deg, each, map_configs_deg, pose_array, pose_from_rows, pose_rows, poses, poses_array,
+    ArrayIn,
 };
 use crate::errors::{guard, IntoPyResult};
 use numpy::ndarray::{Array1, Array2, Array3, Axis};
@@ -159,7 +160,7 @@ impl PyRobot {
     fn fk<'py>(&self, py: Python<'py>, q_deg: ArrayIn<'py>) -> PyResult<Bound<'py, PyAny>> {
         let r = &self.inner;
         let fill = |q: &[f64; 6], out: &mut [f64]| out.copy_from_slice(&pose_rows(&r.fk(q)));
-        let (flat, n, batched) = map_configs_deg(py, &q_deg, "q_deg", 16, FK_CHUNK, PARALLEL_MIN, 0.0, fill)?;
+        let (flat, n, batched) = map_configs_deg(py, &q_deg, "q_deg", 16, FK_CHUNK, PARALLEL_MIN, 0.0, each(16, fill))?;
         if batched {
             Ok(Array3::from_shape_vec((n, 4, 4), flat).expect("4x4 per pose").into_pyarray(py).into_any())
         } else {
@@ -207,7 +208,7 @@ impl PyRobot {
         // A degenerate arm has no capsule; one ignored slot per row keeps the rows' shape checks.
         let width = (6 * k).max(1);
         let (mut flat, n, batched) =
-            map_configs_deg(py, &q_deg, "q_deg", width, CAPSULE_CHUNK, PARALLEL_MIN, f64::NAN, fill)?;
+            map_configs_deg(py, &q_deg, "q_deg", width, CAPSULE_CHUNK, PARALLEL_MIN, f64::NAN, each(width, fill))?;
         flat.truncate(n * 6 * k);
         let ends = Array3::from_shape_vec((n * k, 2, 3), flat).expect("two ends per capsule");
         let (a, b) = (ends.index_axis(Axis(1), 0).to_owned(), ends.index_axis(Axis(1), 1).to_owned());

@@ -1,6 +1,6 @@
 //! `rpp.Scene`: a loaded, validated core `Scene` (SPEC §6) and its collision checker.
 
-use crate::convert::{map_config_blocks_deg, map_configs_deg, py_to_json, ArrayIn};
+use crate::convert::{each, map_configs_deg, py_to_json, ArrayIn};
 use crate::errors::{guard, IntoPyResult};
 use crate::robot::PyRobot;
 use numpy::ndarray::Array1;
@@ -146,7 +146,7 @@ impl PyScene {
     fn collides<'py>(&self, py: Python<'py>, q_deg: ArrayIn<'py>) -> PyResult<Bound<'py, PyAny>> {
         let c = self.inner.checker();
         let fill = |qs: &[[f64; 6]], out: &mut [bool]| c.collides_many(qs, out);
-        let (out, _, batched) = map_config_blocks_deg(py, &q_deg, "q_deg", 1, CHUNK, PARALLEL_MIN, false, fill)?;
+        let (out, _, batched) = map_configs_deg(py, &q_deg, "q_deg", 1, CHUNK, PARALLEL_MIN, false, fill)?;
         if batched {
             Ok(Array1::from_vec(out).into_pyarray(py).into_any())
         } else {
@@ -161,7 +161,7 @@ impl PyScene {
         let fill = |q: &[f64; 6], out: &mut [f64]| {
             out[0] = p.min_clearance(q).map_or(f64::INFINITY, |l| l.clearance_m);
         };
-        let (out, _, batched) = map_configs_deg(py, &q_deg, "q_deg", 1, CHUNK, PARALLEL_MIN, f64::NAN, fill)?;
+        let (out, _, batched) = map_configs_deg(py, &q_deg, "q_deg", 1, CHUNK, PARALLEL_MIN, f64::NAN, each(1, fill))?;
         if batched {
             Ok(Array1::from_vec(out).into_pyarray(py).into_any())
         } else {
