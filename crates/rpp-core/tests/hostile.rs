@@ -56,12 +56,19 @@ fn dyna_q_progress_counts_episodes_in_done() {
 }
 
 /// Sets `cancel` after `after` on another thread; returns how long the plan took to stop after it.
+///
+/// The plan gets a pool of its own (`threads: Some(2)`), so that the latency measured is this
+/// plan's: on the process's shared pool, a worker waiting inside this plan's parallel loop can
+/// steal a job of another test running at the same time and finish it first. (The bounds assume
+/// a machine not loaded beyond its cores: under four busy loops on two cores the greedy test's
+/// ~0.1 s between polls measured 1.5 s.)
 fn cancelled_after(problem: &Problem, after: Duration) -> Duration {
     let cancel = AtomicBool::new(false);
     let mut set_at = None;
     std::thread::scope(|s| {
         let worker = s.spawn(|| {
-            let r = plan_with(problem, PlanOptions { cancel: Some(&cancel), ..PlanOptions::default() });
+            let options = PlanOptions { threads: Some(2), cancel: Some(&cancel), ..PlanOptions::default() };
+            let r = plan_with(problem, options);
             (r, Instant::now())
         });
         std::thread::sleep(after);
