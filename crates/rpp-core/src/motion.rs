@@ -265,20 +265,9 @@ pub fn cartesian_motion_from_valid(
     let rotation = relative_rotation(&from.rotation, &to.rotation);
     let angle = rotation.map_or(0.0, |(_, a)| a);
     let n = intervals(len / params.step_m).max(intervals(angle / params.max_joint_step));
-    let mut out = Vec::with_capacity(n + 1);
-    out.push(*q_from);
-    let mut tracker = Tracker { checker, params, from, to, rotation, out };
-    for i in 1..=n {
-        let s0 = (i - 1) as f64 / n as f64;
-        let s1 = if i == n { 1.0 } else { i as f64 / n as f64 };
-        tracker.interval(s0, s1, 0, None)?;
-    }
-    let out = tracker.out;
-    if params.motion_check == MotionCheck::Certified {
-        no_singular_crossing(checker, &out)?;
-        certify_samples(checker, params, &out)?;
-    }
-    Ok(out)
+    let line = Line { from, to, rotation };
+    let pose_at = |s: f64| if s == 1.0 { *to } else { line.pose(s) };
+    curve_motion_from_valid(checker, params, &pose_at, n, q_from)
 }
 
 /// SPEC §8.5: `det J` of consecutive samples must not change sign (a sign change crosses a singular
@@ -404,7 +393,8 @@ pub fn curve_motion_from_valid(
     Ok(out)
 }
 
-/// State of one [`curve_motion_from_valid`]: samples so far (the last is the current one).
+/// State of one [`curve_motion_from_valid`] (a Cartesian motion is one on its [`Line`]): samples
+/// so far (the last is the current one).
 struct CurveWalk<'a> {
     checker: &'a CollisionChecker,
     params: &'a MotionParams,
@@ -413,8 +403,10 @@ struct CurveWalk<'a> {
 }
 
 impl CurveWalk<'_> {
-    /// As [`Tracker::interval`]: from the sample at `u0` (the last one) to `u1`, halving on jumps,
-    /// the right half reusing the IK solutions at `u1` (`known`).
+    /// Extends the motion from the sample at `u0` (the last one) to `u1`, halving on jumps.
+    /// `known`: the IK solutions of the pose at `u1` when the caller has them (the right half of a
+    /// halved interval ends where the whole did: same `u1`, same pose, same solutions, so they are
+    /// passed down instead of solved again).
     fn interval(&mut self, u0: f64, u1: f64, halvings: u32, known: Option<IkSolutions>) -> Result<(), Rejection> {
         let prev = *self.out.last().expect("the first sample is q_from");
         let robot = self.checker.robot();
@@ -500,18 +492,15 @@ fn certify_halving(
     half(qa, &mid, pa, &pm) && half(&mid, qb, &pm, pb)
 }
 
-/// State of one Cartesian motion: samples so far (the last is the current configuration).
-struct Tracker<'a> {
-    checker: &'a CollisionChecker,
-    params: &'a MotionParams,
+/// The straight segment of a Cartesian motion, with its relative rotation computed once.
+struct Line<'a> {
     from: &'a Isometry3<f64>,
     to: &'a Isometry3<f64>,
-    /// `relative_rotation(from, to)`, computed once for every sample.
+    /// `relative_rotation(from, to)`.
     rotation: Option<(Unit<Vector3<f64>>, f64)>,
-    out: Vec<[f64; 6]>,
 }
 
-impl Tracker<'_> {
+impl Line<'_> {
     /// Pose at fraction `s` in [0, 1): [`interpolate_pose`] with the rotation computed once.
     fn pose(&self, s: f64) -> Isometry3<f64> {
         let pf = self.from.translation.vector;
@@ -522,36 +511,6 @@ impl Tracker<'_> {
             Some((axis, angle)) => self.from.rotation * UnitQuaternion::from_axis_angle(&axis, s * angle),
         };
         Isometry3::from_parts(Translation3::from(p), rot)
-    }
-
-    /// Extends the motion from the sample at `s0` (the last one) to `s1`, halving on jumps.
-    /// `known`: the IK solutions of the pose at `s1` when the caller has them (the right half of a
-    /// halved interval ends where the whole did: same `s1`, same pose, same solutions, so they are
-    /// passed down instead of solved again).
-    fn interval(&mut self, s0: f64, s1: f64, halvings: u32, known: Option<IkSolutions>) -> Result<(), Rejection> {
-        let prev = *self.out.last().expect("the first sample is q_from");
-        let robot = self.checker.robot();
-        let (q, pose) = match &known {
-            Some(sols) => (nearest_branch(sols, &prev), None),
-            None => {
-                let pose = if s1 == 1.0 { *self.to } else { self.pose(s1) };
-                (robot.ik_continue(&pose, &prev), Some(pose))
-            }
-        };
-        let q = q.ok_or(Rejection::NoIk)?;
-        if max_step(&prev, &q) > self.params.max_joint_step {
-            if halvings >= MAX_HALVINGS {
-                return Err(Rejection::Jump);
-            }
-            // The right half ends at the same pose: all its solutions, for the new previous sample.
-            let sols = known.unwrap_or_else(|| robot.ik_raw(&pose.expect("computed without known solutions")));
-            let mid = 0.5 * (s0 + s1);
-            self.interval(s0, mid, halvings + 1, None)?;
-            return self.interval(mid, s1, halvings + 1, Some(sols));
-        }
-        check_configuration(self.checker, &q, self.params.singularity_eps)?;
-        self.out.push(q);
-        Ok(())
     }
 }
 
@@ -683,14 +642,6 @@ mod tests {
     fn tracker_poses_are_interpolate_pose_bit_for_bit() {
         // The tracker computes the relative rotation once; its samples must be the very poses
         // `interpolate_pose` gives, including at a half turn and without rotation.
-        let checker = CollisionChecker::new(
-            crate::robot::presets::paper_6dof(),
-            crate::collision::CollisionWorld::default(),
-            crate::collision::CollisionModel::Full,
-            1.0,
-        )
-        .unwrap();
-        let params = MotionParams::default();
         let a = pose_from_xyz_rpy([1.0, 2.0, 3.0], [0.1, 0.2, 0.3]);
         let ends = [
             pose_from_xyz_rpy([-1.0, 0.0, 5.0], [0.5, -0.4, 1.3]),
@@ -698,14 +649,7 @@ mod tests {
             Translation3::new(0.0, 0.5, 0.0) * a,
         ];
         for b in &ends {
-            let tracker = Tracker {
-                checker: &checker,
-                params: &params,
-                from: &a,
-                to: b,
-                rotation: relative_rotation(&a.rotation, &b.rotation),
-                out: Vec::new(),
-            };
+            let tracker = Line { from: &a, to: b, rotation: relative_rotation(&a.rotation, &b.rotation) };
             for k in 0..64 {
                 let s = k as f64 / 64.0 + 1e-3 * (k % 3) as f64;
                 let (x, y) = (tracker.pose(s), interpolate_pose(&a, b, s));
