@@ -157,6 +157,29 @@ fn sin_cos5_scalar(x: &[f64; 5]) -> ([f64; 5], [f64; 5]) {
     (s, c)
 }
 
+/// The six links of [`Robot::chain_with`], written out (with constant indices every vector stays in
+/// registers), for any representation of the chain's vectors: `$step` is that representation's
+/// [`link_step`] and `$sc(i)` the `(sin, cos)` of joint `i`. Evaluates to `(pts, z, x5, u)`: the
+/// points in [`Chain::pts`] order, the axes `z1..z6`, frame 5's `x` and the flange's `u` (for `x6`,
+/// `y6`).
+macro_rules! six_links {
+    ($step:ident, $l:expr, $sc:expr, $p:ident, $x:ident, $y:ident, $z:ident) => {{
+        let _ = $step(&$l[0], Some($sc(0)), &mut $p, &mut $x, &mut $y, &mut $z);
+        let (o1, z1) = ($p, $z);
+        let _ = $step(&$l[1], Some($sc(1)), &mut $p, &mut $x, &mut $y, &mut $z);
+        let (o2, z2) = ($p, $z);
+        let (m2, _) = $step(&$l[2], Some($sc(2)), &mut $p, &mut $x, &mut $y, &mut $z);
+        let (o3, z3) = ($p, $z);
+        let (m3, _) = $step(&$l[3], Some($sc(3)), &mut $p, &mut $x, &mut $y, &mut $z);
+        let (o4, z4) = ($p, $z);
+        let _ = $step(&$l[4], Some($sc(4)), &mut $p, &mut $x, &mut $y, &mut $z);
+        let (o5, z5) = ($p, $z);
+        let x5 = $x;
+        let (_, u) = $step(&$l[5], None, &mut $p, &mut $x, &mut $y, &mut $z);
+        ([o1, o2, o3, o4, o5, $p, m2, m3], [z1, z2, z3, z4, z5, $z], x5, u)
+    }};
+}
+
 /// AVX2 lanes of [`fast_sin_cos`]: each line is the scalar kernel's operation on four lanes, in the
 /// same order and without fused multiply-adds, so every lane rounds exactly as the scalar code does.
 #[cfg(target_arch = "x86_64")]
@@ -253,18 +276,7 @@ pub(crate) mod simd {
         let (mut x, mut y, mut z) = (col(0), col(1), col(2));
         let t = r.base().translation.vector;
         let mut p: V3x4 = std::array::from_fn(|c| k(t[c]));
-        let _ = step4(&l[0], Some(angle(0)), &mut p, &mut x, &mut y, &mut z);
-        let (o1, z1) = (p, z);
-        let _ = step4(&l[1], Some(angle(1)), &mut p, &mut x, &mut y, &mut z);
-        let (o2, z2) = (p, z);
-        let (m2, _) = step4(&l[2], Some(angle(2)), &mut p, &mut x, &mut y, &mut z);
-        let (o3, z3) = (p, z);
-        let (m3, _) = step4(&l[3], Some(angle(3)), &mut p, &mut x, &mut y, &mut z);
-        let (o4, z4) = (p, z);
-        let _ = step4(&l[4], Some(angle(4)), &mut p, &mut x, &mut y, &mut z);
-        let (o5, z5) = (p, z);
-        let x5 = x;
-        let (_, u) = step4(&l[5], None, &mut p, &mut x, &mut y, &mut z);
+        let (pts, zs, x5, u) = six_links!(step4, l, angle, p, x, y, z);
         let zero = [_mm256_setzero_pd(); 3];
         let (x6, y6) = if r.has_tool_geometry() {
             let (s, c) = angle(5);
@@ -275,7 +287,7 @@ pub(crate) mod simd {
         } else {
             (zero, zero)
         };
-        Chain4 { pts: [o1, o2, o3, o4, o5, p, m2, m3], z: [z1, z2, z3, z4, z5, z], x6, y6 }
+        Chain4 { pts, z: zs, x6, y6 }
     }
 
     /// [`step`] on four configurations (coordinate-major lanes; `sc` is `(sin, cos)` per lane).
@@ -316,18 +328,7 @@ pub(crate) mod simd {
         let (mut x, mut y, mut z) =
             (ld(&b.column(0).into_owned()), ld(&b.column(1).into_owned()), ld(&b.column(2).into_owned()));
         let mut p = ld(&r.base().translation.vector);
-        let _ = step(&l[0], Some((sn[0], cs[0])), &mut p, &mut x, &mut y, &mut z);
-        let (o1, z1) = (p, z);
-        let _ = step(&l[1], Some((sn[1], cs[1])), &mut p, &mut x, &mut y, &mut z);
-        let (o2, z2) = (p, z);
-        let (m2, _) = step(&l[2], Some((sn[2], cs[2])), &mut p, &mut x, &mut y, &mut z);
-        let (o3, z3) = (p, z);
-        let (m3, _) = step(&l[3], Some((sn[3], cs[3])), &mut p, &mut x, &mut y, &mut z);
-        let (o4, z4) = (p, z);
-        let _ = step(&l[4], Some((sn[4], cs[4])), &mut p, &mut x, &mut y, &mut z);
-        let (o5, z5) = (p, z);
-        let x5 = x;
-        let (_, u) = step(&l[5], None, &mut p, &mut x, &mut y, &mut z);
+        let (pts, zs, x5, u) = six_links!(step, l, |i: usize| (sn[i], cs[i]), p, x, y, z);
         let (x6, y6) = if r.has_tool_geometry() {
             let (s, c) = fast_sin_cos(q[5] + l[5].offset);
             let (s, c) = (_mm256_set1_pd(s), _mm256_set1_pd(c));
@@ -335,12 +336,15 @@ pub(crate) mod simd {
         } else {
             (Vector3::zeros(), Vector3::zeros())
         };
-        Chain {
-            pts: [st(o1), st(o2), st(o3), st(o4), st(o5), st(p), st(m2), st(m3)],
-            z: [st(z1), st(z2), st(z3), st(z4), st(z5), st(z)],
-            x6,
-            y6,
+        // Stored in this function's body (a closure would not carry its target feature).
+        let mut chain = Chain { pts: [Vector3::zeros(); 8], z: [Vector3::zeros(); 6], x6, y6 };
+        for (o, v) in chain.pts.iter_mut().zip(pts) {
+            *o = st(v);
         }
+        for (o, v) in chain.z.iter_mut().zip(zs) {
+            *o = st(v);
+        }
+        chain
     }
 
     /// `super::link_step` on lanes.
@@ -577,25 +581,14 @@ impl Robot {
         let b = self.base_rot();
         let (mut x, mut y, mut z) = (b.column(0).into_owned(), b.column(1).into_owned(), b.column(2).into_owned());
         let mut p = self.base().translation.vector;
-        let _ = link_step(&l[0], Some((sn[0], cs[0])), &mut p, &mut x, &mut y, &mut z);
-        let (o1, z1) = (p, z);
-        let _ = link_step(&l[1], Some((sn[1], cs[1])), &mut p, &mut x, &mut y, &mut z);
-        let (o2, z2) = (p, z);
-        let (m2, _) = link_step(&l[2], Some((sn[2], cs[2])), &mut p, &mut x, &mut y, &mut z);
-        let (o3, z3) = (p, z);
-        let (m3, _) = link_step(&l[3], Some((sn[3], cs[3])), &mut p, &mut x, &mut y, &mut z);
-        let (o4, z4) = (p, z);
-        let _ = link_step(&l[4], Some((sn[4], cs[4])), &mut p, &mut x, &mut y, &mut z);
-        let (o5, z5) = (p, z);
-        let x5 = x;
-        let (_, u) = link_step(&l[5], None, &mut p, &mut x, &mut y, &mut z);
+        let (pts, zs, x5, u) = six_links!(link_step, l, |i: usize| (sn[i], cs[i]), p, x, y, z);
         let (x6, y6) = if self.has_tool_geometry() {
             let (s, c) = fast_sin_cos(q[5] + l[5].offset);
             (x5 * c + u * s, u * c - x5 * s)
         } else {
             (Vector3::zeros(), Vector3::zeros())
         };
-        Chain { pts: [o1, o2, o3, o4, o5, p, m2, m3], z: [z1, z2, z3, z4, z5, z], x6, y6 }
+        Chain { pts, z: zs, x6, y6 }
     }
 
     /// Whether the robot carries tool capsules beyond the arm (`tool_radius` > 0 or `tool_capsules`).
