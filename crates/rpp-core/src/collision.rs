@@ -1363,33 +1363,31 @@ impl CollisionChecker {
         let w = &self.world;
         // Per arm capsule, the lanes (bits 0..4) whose capsule the cull does not clear.
         let mut uncleared = [0u8; MAX_ARM_SEGMENTS];
-        {
-            let k = _mm256_set1_pd(self.safety_factor);
-            let inf = _mm256_set1_pd(f64::INFINITY);
-            let abs_mask = _mm256_set1_pd(-0.0);
-            let wlo: [__m256d; 3] = std::array::from_fn(|c| _mm256_set1_pd(w.all_lo[c]));
-            let whi: [__m256d; 3] = std::array::from_fn(|c| _mm256_set1_pd(w.all_hi[c]));
-            for (i, out) in uncleared.iter_mut().enumerate().take(self.n_arm) {
-                let def = self.segments[i];
-                let r = _mm256_set1_pd(self.segment_radius[i]);
-                let (pa, pe) = (&chain.pts[def.start as usize], &chain.pts[def.end as usize]);
-                let mut apart = _mm256_setzero_pd();
-                let mut finite = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
-                for c in 0..3 {
-                    let a = pa[c];
-                    let d = _mm256_mul_pd(_mm256_sub_pd(pe[c], a), k);
-                    let b = _mm256_add_pd(a, d);
-                    let lo = _mm256_sub_pd(_mm256_min_pd(a, b), r);
-                    let hi = _mm256_add_pd(_mm256_max_pd(a, b), r);
-                    let off =
-                        _mm256_or_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(lo, whi[c]), _mm256_cmp_pd::<_CMP_LT_OQ>(hi, wlo[c]));
-                    apart = _mm256_or_pd(apart, off);
-                    let fa = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, a), inf);
-                    let fd = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, d), inf);
-                    finite = _mm256_and_pd(finite, _mm256_and_pd(fa, fd));
-                }
-                *out = (!_mm256_movemask_pd(_mm256_and_pd(apart, finite)) & 0b1111) as u8;
+        let k = _mm256_set1_pd(self.safety_factor);
+        let inf = _mm256_set1_pd(f64::INFINITY);
+        let abs_mask = _mm256_set1_pd(-0.0);
+        let wlo: [__m256d; 3] = std::array::from_fn(|c| _mm256_set1_pd(w.all_lo[c]));
+        let whi: [__m256d; 3] = std::array::from_fn(|c| _mm256_set1_pd(w.all_hi[c]));
+        for (i, out) in uncleared.iter_mut().enumerate().take(self.n_arm) {
+            let def = self.segments[i];
+            let r = _mm256_set1_pd(self.segment_radius[i]);
+            let (pa, pe) = (&chain.pts[def.start as usize], &chain.pts[def.end as usize]);
+            let mut apart = _mm256_setzero_pd();
+            let mut finite = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+            for c in 0..3 {
+                let a = pa[c];
+                let d = _mm256_mul_pd(_mm256_sub_pd(pe[c], a), k);
+                let b = _mm256_add_pd(a, d);
+                let lo = _mm256_sub_pd(_mm256_min_pd(a, b), r);
+                let hi = _mm256_add_pd(_mm256_max_pd(a, b), r);
+                let off =
+                    _mm256_or_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(lo, whi[c]), _mm256_cmp_pd::<_CMP_LT_OQ>(hi, wlo[c]));
+                apart = _mm256_or_pd(apart, off);
+                let fa = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, a), inf);
+                let fd = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, d), inf);
+                finite = _mm256_and_pd(finite, _mm256_and_pd(fa, fd));
             }
+            *out = (!_mm256_movemask_pd(_mm256_and_pd(apart, finite)) & 0b1111) as u8;
         }
         let uncleared = &uncleared[..self.n_arm];
         let tool = self.n_segments > self.n_arm;

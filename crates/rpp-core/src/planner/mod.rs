@@ -166,7 +166,7 @@ pub fn plan_many_with(
                     return None;
                 }
                 let outcome = Context::new(p, cancel).run(None);
-                let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
                 if let Some(cb) = done {
                     cb(n);
                 }
