@@ -690,6 +690,21 @@ impl CollisionWorld {
         solid.map(|b| b.index).or(sphere)
     }
 
+    /// [`Self::first_obstacle`] compiled for AVX2, where the sphere lanes of a block take one
+    /// instruction instead of two. The same operations in the same order (no fused multiply-add), so
+    /// bit for bit the same answer. Not inlined: the one-configuration path is faster calling it (measured:
+    /// 10 % on `collision/set1/with_fk`) while the four-lane batch is faster with the body inlined
+    /// into its own AVX2 code (9 %), so the batch calls [`Self::first_obstacle`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(never)]
+    #[target_feature(enable = "avx2")]
+    unsafe fn first_obstacle_avx2(&self, s: &HotSegment) -> Option<usize> {
+        self.first_obstacle(s)
+    }
+
     /// Clearance of capsule `s` to the nearest obstacle and that obstacle (ties: lower index).
     fn segment_clearance(&self, s: &HotSegment) -> (f64, Option<usize>) {
         let mut best = (f64::INFINITY, None);
@@ -707,7 +722,7 @@ impl CollisionWorld {
     }
 
     /// Scene index of the first sphere touching capsule `s`.
-    #[inline]
+    #[inline(always)]
     fn first_sphere(&self, s: &HotSegment) -> Option<usize> {
         let (ax, ay, az) = (s.a.x, s.a.y, s.a.z);
         let (dx, dy, dz) = (s.d.x, s.d.y, s.d.z);
@@ -1504,11 +1519,11 @@ impl CollisionChecker {
             if finite && _mm256_movemask_pd(apart) & 0b111 != 0 {
                 continue;
             }
-            if let Some(c) = self.segment_contact(&self.hot_segment(chain, i)) {
+            if let Some(c) = self.segment_contact_avx2(&self.hot_segment(chain, i)) {
                 return Some(c);
             }
         }
-        (self.n_arm..self.n_segments).find_map(|k| self.segment_contact(&self.hot_segment(chain, k)))
+        (self.n_arm..self.n_segments).find_map(|k| self.segment_contact_avx2(&self.hot_segment(chain, k)))
     }
 
     /// [`CollisionChecker::first_contact`] on an envelope already computed (the distance half of a
@@ -1520,7 +1535,22 @@ impl CollisionChecker {
     /// The first obstacle (scene order) touching capsule `s`, as a contact.
     #[inline(always)]
     fn segment_contact(&self, s: &HotSegment) -> Option<Contact> {
-        self.world.first_obstacle(s).map(|obstacle| Contact { label: s.def.label, link: s.def.link as usize, obstacle })
+        self.world.first_obstacle(s).map(|obstacle| self.contact(s, obstacle))
+    }
+
+    /// [`Self::segment_contact`] through [`CollisionWorld::first_obstacle_avx2`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn segment_contact_avx2(&self, s: &HotSegment) -> Option<Contact> {
+        self.world.first_obstacle_avx2(s).map(|obstacle| self.contact(s, obstacle))
+    }
+
+    #[inline(always)]
+    fn contact(&self, s: &HotSegment, obstacle: usize) -> Contact {
+        Contact { label: s.def.label, link: s.def.link as usize, obstacle }
     }
 
     /// Clearance of every capsule, in chain order: for each, the least signed surface distance to any

@@ -105,8 +105,9 @@ where
                         bad.store(true, Ordering::Relaxed);
                         continue;
                     }
-                    for (q, row) in qs.iter_mut().zip(src.chunks_exact(6)) {
-                        *q = std::array::from_fn(|j| row[j].to_radians());
+                    // Flat, so the conversion vectorises (`to_radians` is one product either way).
+                    for (q, v) in qs.as_flattened_mut().iter_mut().zip(src) {
+                        *q = v.to_radians();
                     }
                     f(&qs[..rows], o);
                 }

@@ -426,15 +426,24 @@ pub(crate) mod simd {
     unsafe fn sin_cos4_v(vx: __m256d) -> (__m256d, __m256d) {
         // NaN or |x| >= 2^20 in any lane: the scalar function (which defers to the standard library).
         if !in_kernel_range(vx) {
-            let mut x = [0.0; 4];
-            _mm256_storeu_pd(x.as_mut_ptr(), vx);
-            let (mut s, mut c) = ([0.0; 4], [0.0; 4]);
-            for i in 0..4 {
-                (s[i], c[i]) = super::fast_sin_cos(x[i]);
-            }
-            return (_mm256_loadu_pd(s.as_ptr()), _mm256_loadu_pd(c.as_ptr()));
+            return sin_cos4_scalar(vx);
         }
         sin_cos4_kernel(vx)
+    }
+
+    /// [`sin_cos4_v`] lane by lane, for the lanes its kernel does not cover. Out of line, so the
+    /// kernel inlines into the chain.
+    #[cold]
+    #[inline(never)]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sin_cos4_scalar(vx: __m256d) -> (__m256d, __m256d) {
+        let mut x = [0.0; 4];
+        _mm256_storeu_pd(x.as_mut_ptr(), vx);
+        let (mut s, mut c) = ([0.0; 4], [0.0; 4]);
+        for i in 0..4 {
+            (s[i], c[i]) = super::fast_sin_cos(x[i]);
+        }
+        (_mm256_loadu_pd(s.as_ptr()), _mm256_loadu_pd(c.as_ptr()))
     }
 
     /// All four lanes of `x` finite and below 2^20 in magnitude: the range of [`sin_cos4_kernel`].
