@@ -404,20 +404,29 @@ impl Timed {
                 (0..part.knots.len().saturating_sub(1))
                     .into_par_iter()
                     .with_min_len(MEASURE_CHUNK)
-                    .fold(|| (0.0f64, 0.0f64), |r, i| self.piece_ratios(part, i, r, raise))
+                    .fold(
+                        || (0.0f64, 0.0f64, None),
+                        |(vr, ar, mut last), i| {
+                            let (vr, ar) = self.piece_ratios(part, i, (vr, ar), &mut last, raise);
+                            (vr, ar, last)
+                        },
+                    )
+                    .map(|(vr, ar, _)| (vr, ar))
                     .reduce(|| (0.0, 0.0), max2)
             })
             .fold((0.0, 0.0), max2)
     }
 
     /// [`Timed::measure_ratios`] over the piece from knot `i` to knot `i + 1` of `part`, raising
-    /// the running maxima `(vr, ar)` by `raise(r, x, m) = max(r, x / m)`.
+    /// the running maxima `(vr, ar)` by `raise(r, x, m) = max(r, x / m)`. `last` carries the
+    /// derivatives of the previous piece's last point from one piece to the next ([`LastDerivs`]).
     #[inline(always)]
     fn piece_ratios(
         &self,
         part: &Part,
         i: usize,
         (mut vr, mut ar): (f64, f64),
+        last: &mut LastDerivs,
         raise: impl Fn(f64, f64, f64) -> f64,
     ) -> (f64, f64) {
         let (k, next) = (part.knots[i], part.knots[i + 1]);
@@ -437,7 +446,13 @@ impl Timed {
             let tau = f * h;
             let s = (k.s + k.v * tau + 0.5 * k.acc * tau * tau).clamp(k.s, next.s);
             let v = (k.v + k.acc * tau).max(0.0);
-            let (d1, d2) = seg.derivs(s);
+            let (d1, d2) = match *last {
+                Some((sk, sb, d1, d2)) if sk == k.seg && sb == s.to_bits() => (d1, d2),
+                _ => seg.derivs(s),
+            };
+            if f == 1.0 {
+                *last = Some((k.seg, s.to_bits(), d1, d2));
+            }
             for j in 0..6 {
                 vr = raise(vr, (d1[j] * v).abs(), self.max_velocity[j]);
                 ar = raise(ar, (d1[j] * k.acc + d2[j] * v * v).abs(), self.max_acceleration[j]);
@@ -446,6 +461,12 @@ impl Timed {
         (vr, ar)
     }
 }
+
+/// `(segment, s as bits, f'(s), f''(s))` of the last point a measurement evaluated. The next
+/// piece's first point (τ = 0, its knot) is the same point whenever the last one was clamped to
+/// that knot on the same segment: 89 % of the pieces on arcs of exp1, fp and exp3, each saving a
+/// `sin_cos`. `f'` and `f''` are a function of the segment and `s`, so reusing them is exact.
+type LastDerivs = Option<(usize, u64, path::Q, path::Q)>;
 
 /// Pieces per parallel task of [`Timed::measure_ratios`] at least (a piece costs about 0.2 µs).
 const MEASURE_CHUNK: usize = 512;
@@ -469,13 +490,51 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    /// The measurement as it was before the division filter and the parallel pieces: every
-    /// quotient divided, the pieces in order on one thread.
+    /// One piece's measurement as it was before the division filter and the reuse of the last
+    /// point's derivatives: every point evaluated, every quotient divided.
+    fn piece_plain(t: &Timed, part: &Part, i: usize) -> (f64, f64) {
+        let (k, next) = (part.knots[i], part.knots[i + 1]);
+        let seg = &part.path.segments[k.seg];
+        let h = next.t - k.t;
+        let fs: &[f64] =
+            if matches!(seg.shape, path::Shape::Line { .. }) { &[0.0, 1.0] } else { &[0.0, 0.25, 0.5, 0.75, 1.0] };
+        let (mut vr, mut ar) = (0.0f64, 0.0f64);
+        for &f in fs {
+            let tau = f * h;
+            let s = (k.s + k.v * tau + 0.5 * k.acc * tau * tau).clamp(k.s, next.s);
+            let v = (k.v + k.acc * tau).max(0.0);
+            let (d1, d2) = seg.derivs(s);
+            for j in 0..6 {
+                vr = vr.max((d1[j] * v).abs() / t.max_velocity[j]);
+                ar = ar.max((d1[j] * k.acc + d2[j] * v * v).abs() / t.max_acceleration[j]);
+            }
+        }
+        (vr, ar)
+    }
+
+    /// The whole measurement, [`piece_plain`] over the pieces in order on one thread.
     fn measure_plain(t: &Timed) -> (f64, f64) {
-        let plain = |r: f64, x: f64, m: f64| r.max(x / m);
-        t.parts.iter().fold((0.0, 0.0), |r, part| {
-            (0..part.knots.len().saturating_sub(1)).fold(r, |r, i| t.piece_ratios(part, i, r, plain))
-        })
+        let max2 = |a: (f64, f64), b: (f64, f64)| (a.0.max(b.0), a.1.max(b.1));
+        t.parts
+            .iter()
+            .flat_map(|part| (0..part.knots.len() - 1).map(move |i| piece_plain(t, part, i)))
+            .fold((0.0, 0.0), max2)
+    }
+
+    /// A dense wavy path (many arcs, several thousand pieces) with a stop in the middle.
+    fn wavy() -> Timed {
+        let mut pts: Vec<[f64; 6]> = (0..300)
+            .map(|i| {
+                let u = i as f64 / 299.0;
+                [1.5 * u, 0.8 * (9.0 * u).sin(), -0.6 * u * u, 0.4 * (5.0 * u).cos(), 0.3 * u, -0.2 * (7.0 * u).sin()]
+            })
+            .collect();
+        // Back along the incoming segment: a reversal, which the path cannot blend.
+        let (a, b) = (pts[149], pts[150]);
+        pts.insert(151, std::array::from_fn(|j| b[j] - 0.5 * (b[j] - a[j])));
+        let limits =
+            Limits { max_velocity: [2.0, 2.0, 2.0, 3.0, 3.0, 3.0], max_acceleration: [4.0, 4.0, 4.0, 8.0, 8.0, 8.0] };
+        time_parameterize(&pts, &limits, &TimingOptions { max_deviation: 1e-4, time_step: 1e-3 }).unwrap()
     }
 
     proptest! {
@@ -496,19 +555,7 @@ mod tests {
 
     #[test]
     fn measurement_is_the_plain_one_on_any_thread_count() {
-        // A dense wavy path (many arcs, several thousand pieces) with a stop in the middle.
-        let mut pts: Vec<[f64; 6]> = (0..300)
-            .map(|i| {
-                let u = i as f64 / 299.0;
-                [1.5 * u, 0.8 * (9.0 * u).sin(), -0.6 * u * u, 0.4 * (5.0 * u).cos(), 0.3 * u, -0.2 * (7.0 * u).sin()]
-            })
-            .collect();
-        // Back along the incoming segment: a reversal, which the path cannot blend.
-        let (a, b) = (pts[149], pts[150]);
-        pts.insert(151, std::array::from_fn(|j| b[j] - 0.5 * (b[j] - a[j])));
-        let limits =
-            Limits { max_velocity: [2.0, 2.0, 2.0, 3.0, 3.0, 3.0], max_acceleration: [4.0, 4.0, 4.0, 8.0, 8.0, 8.0] };
-        let timed = time_parameterize(&pts, &limits, &TimingOptions { max_deviation: 1e-4, time_step: 1e-3 }).unwrap();
+        let timed = wavy();
         let knots: usize = timed.parts.iter().map(|p| p.knots.len()).sum();
         assert!(timed.parts.len() >= 2 && knots > 4 * MEASURE_CHUNK, "{} parts, {knots} knots", timed.parts.len());
         let plain = measure_plain(&timed);
@@ -518,5 +565,28 @@ mod tests {
             let got = pool.install(|| timed.measure_ratios());
             assert_eq!((got.0.to_bits(), got.1.to_bits()), (plain.0.to_bits(), plain.1.to_bits()), "{threads} threads");
         }
+    }
+
+    #[test]
+    fn every_piece_is_the_plain_one_with_the_last_point_reused() {
+        let timed = wavy();
+        let plain = |r: f64, x: f64, m: f64| r.max(x / m);
+        let (mut pieces, mut reused) = (0, 0);
+        for part in &timed.parts {
+            let mut last = None;
+            for i in 0..part.knots.len() - 1 {
+                let carried = last;
+                let got = timed.piece_ratios(part, i, (0.0, 0.0), &mut last, plain);
+                let want = piece_plain(&timed, part, i);
+                assert_eq!((got.0.to_bits(), got.1.to_bits()), (want.0.to_bits(), want.1.to_bits()), "piece {i}");
+                let k = part.knots[i];
+                if matches!(part.path.segments[k.seg].shape, path::Shape::Arc { .. }) {
+                    pieces += 1;
+                    reused += usize::from(matches!(carried, Some((sk, sb, ..)) if sk == k.seg && sb == k.s.to_bits()));
+                }
+            }
+        }
+        // The reuse is exercised (most arc pieces start where the last one ended).
+        assert!(reused * 2 > pieces, "{reused} of {pieces} arc pieces reused the last point");
     }
 }
