@@ -53,17 +53,30 @@ pub fn increments(n: usize, order: CandidateOrder) -> Vec<Increment> {
             }
         }
     }
+    // Each key is computed once per increment (a sort by key computes it at every comparison: 3 %
+    // of a plan of exp1 for the 46,656 increments of its 10° grid). The keys are distinct, so any
+    // sort gives the one order.
     match order {
-        CandidateOrder::Symmetric => out.sort_by_key(symmetric_key),
-        CandidateOrder::Lexicographic => out.sort_by_key(|c| (c.m(), c.0)),
+        CandidateOrder::Symmetric => out.sort_by_cached_key(symmetric_key),
+        CandidateOrder::Lexicographic => out.sort_by_cached_key(|c| (c.m(), c.0)),
     }
     out
 }
 
+/// The order of [`CandidateOrder::Symmetric`] as a key: `(M, rotated axes, axis pattern, signs,
+/// magnitudes)`, which determines the increment (so no two increments share a key).
 fn symmetric_key(c: &Increment) -> (i32, usize, usize, usize, [i32; 3]) {
-    let nz: Vec<usize> = (0..3).filter(|&k| c.0[k] != 0).collect();
+    let mut nz = [0usize; 3];
+    let mut len = 0;
+    for k in 0..3 {
+        if c.0[k] != 0 {
+            nz[len] = k;
+            len += 1;
+        }
+    }
+    let nz = &nz[..len];
     // Axis pattern rank within its size: X, Y, Z / XY, XZ, YZ / XYZ.
-    let pattern = match nz.as_slice() {
+    let pattern = match nz {
         [] => 0,
         [a] => *a,
         [0, 1] => 0,
@@ -74,7 +87,7 @@ fn symmetric_key(c: &Increment) -> (i32, usize, usize, usize, [i32; 3]) {
     // Signs in axis order, + before -, read as a binary number (+ = 0).
     let signs = nz.iter().fold(0usize, |acc, &k| acc * 2 + usize::from(c.0[k] < 0));
     let mags = [c.0[0].abs(), c.0[1].abs(), c.0[2].abs()];
-    (c.m(), nz.len(), pattern, signs, mags)
+    (c.m(), len, pattern, signs, mags)
 }
 
 /// A candidate orientation for one node: its increment and the accumulated RPY triple.
@@ -261,6 +274,18 @@ pub(crate) const GROUP_CACHE_MAX_INCREMENTS: usize = 4096;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn symmetric_keys_are_distinct() {
+        // So the order does not depend on how the sort treats ties (`increments` relies on it).
+        for n in 1..=8 {
+            let mut keys: Vec<_> = increments(n, CandidateOrder::Symmetric).iter().map(symmetric_key).collect();
+            let all = keys.len();
+            keys.sort();
+            keys.dedup();
+            assert_eq!(keys.len(), all, "n = {n}");
+        }
+    }
 
     #[test]
     fn group_cache_gives_the_generator_s_groups_in_any_order() {
