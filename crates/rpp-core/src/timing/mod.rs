@@ -401,17 +401,17 @@ impl Timed {
         self.parts
             .iter()
             .map(|part| {
-                (0..part.knots.len().saturating_sub(1))
+                // Chunks of pieces, each measured in order with its own last point.
+                let pieces = part.knots.len().saturating_sub(1);
+                (0..pieces.div_ceil(MEASURE_CHUNK))
                     .into_par_iter()
-                    .with_min_len(MEASURE_CHUNK)
-                    .fold(
-                        || (0.0f64, 0.0f64, None),
-                        |(vr, ar, mut last), i| {
-                            let (vr, ar) = self.piece_ratios(part, i, (vr, ar), &mut last, raise);
-                            (vr, ar, last)
-                        },
-                    )
-                    .map(|(vr, ar, _)| (vr, ar))
+                    .map(|c| {
+                        let (mut r, mut last) = ((0.0, 0.0), None);
+                        for i in c * MEASURE_CHUNK..((c + 1) * MEASURE_CHUNK).min(pieces) {
+                            r = self.piece_ratios(part, i, r, &mut last, raise);
+                        }
+                        r
+                    })
                     .reduce(|| (0.0, 0.0), max2)
             })
             .fold((0.0, 0.0), max2)
@@ -446,8 +446,10 @@ impl Timed {
             let tau = f * h;
             let s = (k.s + k.v * tau + 0.5 * k.acc * tau * tau).clamp(k.s, next.s);
             let v = (k.v + k.acc * tau).max(0.0);
-            let (d1, d2) = match *last {
-                Some((sk, sb, d1, d2)) if sk == k.seg && sb == s.to_bits() => (d1, d2),
+            // Only the first point can be the last piece's last one (the others lie inside).
+            let reuse = f == 0.0 && matches!(last, Some((sk, sb, ..)) if *sk == k.seg && *sb == s.to_bits());
+            let (d1, d2) = match last {
+                Some((_, _, d1, d2)) if reuse => (*d1, *d2),
                 _ => seg.derivs(s),
             };
             if f == 1.0 {
@@ -468,7 +470,7 @@ impl Timed {
 /// `sin_cos`. `f'` and `f''` are a function of the segment and `s`, so reusing them is exact.
 type LastDerivs = Option<(usize, u64, path::Q, path::Q)>;
 
-/// Pieces per parallel task of [`Timed::measure_ratios`] at least (a piece costs about 0.2 µs).
+/// Pieces per parallel task of [`Timed::measure_ratios`] (a piece costs about 0.2 µs).
 const MEASURE_CHUNK: usize = 512;
 
 /// `max(r, x / m)` for `x ≥ 0` (or NaN) and a finite `m > 0`, bit for bit, dividing only when the
