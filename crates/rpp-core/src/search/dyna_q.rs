@@ -1,12 +1,11 @@
 //! Dyna-Q and Q-learning on the lattice (SPEC §5.2; paper eq. 2, 6, 7, §3.2.5).
 
 use super::astar::bfs;
+use super::chacha8::ChaCha8Rng;
 use super::{LatticePath, Phase1Error, Phase1Problem};
 use crate::config::Reward;
 use crate::lattice::{action_axes, ACTIONS, MOVE_LENGTH};
-use rand::rand_core::block::BlockRngCore;
-use rand::{Rng, RngCore, SeedableRng};
-use rand_chacha::ChaCha8Core;
+use rand::{Rng, RngCore};
 
 /// Learning parameters of eq. 2, 6 and 7 (SPEC §5.2).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -183,89 +182,6 @@ impl Env {
     #[inline(always)]
     fn next(&self, sa: usize) -> usize {
         (self.packed[sa] >> 4) as usize
-    }
-}
-
-/// The training RNG: exactly the stream of `rand_chacha::ChaCha8Rng` with the same seed (its
-/// core generates the words, 4 blocks at a time; only the buffer of those 64 words is kept
-/// here, with `BlockRng`'s rules for consuming it). Owning the buffer lets a planning batch copy
-/// its words out in one or two `memcpy`s, where `Rng::fill` goes through the byte-wise
-/// `fill_bytes`; that path cost about a quarter as much as generating the words.
-struct ChaCha8Rng {
-    core: ChaCha8Core,
-    results: <ChaCha8Core as BlockRngCore>::Results,
-    /// The next unread word of `results`; `WORDS` when they are all read.
-    index: usize,
-}
-
-/// Words in `ChaCha8Rng::results`.
-const WORDS: usize = 64;
-
-impl ChaCha8Rng {
-    fn seed_from_u64(seed: u64) -> Self {
-        ChaCha8Rng { core: ChaCha8Core::seed_from_u64(seed), results: Default::default(), index: WORDS }
-    }
-
-    #[inline]
-    fn generate_and_set(&mut self, index: usize) {
-        self.core.generate(&mut self.results);
-        self.index = index;
-    }
-
-    /// `dest.len()` words, in stream order: what `Rng::fill` on `dest` gives on a little-endian
-    /// machine (there `fill_bytes` consumes whole words).
-    #[inline]
-    fn fill_words(&mut self, dest: &mut [u32]) {
-        let mut done = 0;
-        while done < dest.len() {
-            if self.index >= WORDS {
-                self.generate_and_set(0);
-            }
-            let k = (WORDS - self.index).min(dest.len() - done);
-            dest[done..done + k].copy_from_slice(&self.results.as_ref()[self.index..self.index + k]);
-            self.index += k;
-            done += k;
-        }
-    }
-}
-
-/// `rand_core::block::BlockRng`'s `RngCore`, rule for rule.
-impl RngCore for ChaCha8Rng {
-    #[inline]
-    fn next_u32(&mut self) -> u32 {
-        if self.index >= WORDS {
-            self.generate_and_set(0);
-        }
-        let value = self.results.as_ref()[self.index];
-        self.index += 1;
-        value
-    }
-
-    #[inline]
-    fn next_u64(&mut self) -> u64 {
-        let read_u64 =
-            |results: &[u32], index: usize| (u64::from(results[index + 1]) << 32) | u64::from(results[index]);
-        let index = self.index;
-        if index < WORDS - 1 {
-            self.index += 2;
-            read_u64(self.results.as_ref(), index)
-        } else if index >= WORDS {
-            self.generate_and_set(2);
-            read_u64(self.results.as_ref(), 0)
-        } else {
-            let x = u64::from(self.results.as_ref()[WORDS - 1]);
-            self.generate_and_set(1);
-            let y = u64::from(self.results.as_ref()[0]);
-            (y << 32) | x
-        }
-    }
-
-    fn fill_bytes(&mut self, dest: &mut [u8]) {
-        // Word by word, little-endian, a partial last word consumed whole (`fill_via_chunks`).
-        for chunk in dest.chunks_mut(4) {
-            let w = self.next_u32().to_le_bytes();
-            chunk.copy_from_slice(&w[..chunk.len()]);
-        }
     }
 }
 
@@ -642,42 +558,6 @@ pub fn train_until(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The training RNG must be `ChaCha8Rng`'s stream draw for draw, whatever the mix of calls
-    /// (batches that straddle a refill, `next_u64` across one, partial byte fills).
-    #[test]
-    fn rng_is_the_chacha8rng_stream() {
-        for seed in [0u64, 1, 2, 42, u64::MAX] {
-            let mut ours = ChaCha8Rng::seed_from_u64(seed);
-            let mut theirs = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-            let mut op = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9);
-            for _ in 0..20_000 {
-                match op.random_range(0..6) {
-                    0 => assert_eq!(ours.next_u32(), theirs.next_u32()),
-                    1 => assert_eq!(ours.next_u64(), theirs.next_u64()),
-                    2 => {
-                        let n = op.random_range(0..300);
-                        let (mut a, mut b) = (vec![0u32; n], vec![0u32; n]);
-                        ours.fill_words(&mut a);
-                        theirs.fill(&mut b[..]);
-                        assert_eq!(a, b);
-                    }
-                    3 => {
-                        let n = op.random_range(0..70);
-                        let (mut a, mut b) = (vec![0u8; n], vec![0u8; n]);
-                        ours.fill_bytes(&mut a);
-                        theirs.fill_bytes(&mut b);
-                        assert_eq!(a, b);
-                    }
-                    4 => assert_eq!(ours.random::<f64>().to_bits(), theirs.random::<f64>().to_bits()),
-                    _ => {
-                        let n = op.random_range(1..=40usize);
-                        assert_eq!(ours.random_range(0..n), theirs.random_range(0..n));
-                    }
-                }
-            }
-        }
-    }
 
     /// FNV-1a of the outcome's `Debug` text: every path state, every episode's statistics and
     /// the length's digits (a stable hash, unlike `DefaultHasher`).

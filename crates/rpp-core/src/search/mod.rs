@@ -1,6 +1,7 @@
 //! Phase 1: the end-effector path on the lattice (SPEC §5.2): Dyna-Q / Q-learning and exact A*.
 
 pub mod astar;
+mod chacha8;
 pub mod dyna_q;
 
 use crate::lattice::{composition_length, Lattice};
