@@ -125,8 +125,8 @@ impl ChaCha8Rng {
     }
 
     /// `dest.len()` words, in stream order ([`ChaCha8Rng::with_words`] into a slice).
-    #[inline]
-    pub(super) fn fill_words(&mut self, dest: &mut [u32]) {
+    #[cfg(test)]
+    fn fill_words(&mut self, dest: &mut [u32]) {
         let mut done = 0;
         self.with_words(dest.len(), |w| {
             dest[done..done + w.len()].copy_from_slice(w);

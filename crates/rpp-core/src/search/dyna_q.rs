@@ -202,25 +202,67 @@ fn prefetch(p: *const f64) {
 }
 
 /// Lemire's multiply-and-reject for a draw from `0..n` (`0 < n`): the index for the word `w`,
-/// exact (no modulo bias); a rejected word (probability below `n / 2^32`) is redrawn from `rng`.
+/// exact (no modulo bias), or `None` when the word is rejected (probability below `n / 2^32`)
+/// and the next word of the stream must be tried instead.
 #[inline(always)]
-fn lemire(rng: &mut ChaCha8Rng, n: u32, w: u32) -> usize {
+fn lemire(n: u32, w: u32) -> Option<usize> {
     let m = w as u64 * n as u64;
     if (m as u32) < n {
-        return lemire_slow(rng, n, m);
+        return lemire_slow(n, m);
     }
-    (m >> 32) as usize
+    Some((m >> 32) as usize)
 }
 
 /// [`lemire`]'s rare path: the low half of `m` is below `n`, so the word may be rejected.
 #[cold]
 #[inline(never)]
-fn lemire_slow(rng: &mut ChaCha8Rng, n: u32, mut m: u64) -> usize {
+fn lemire_slow(n: u32, m: u64) -> Option<usize> {
     let threshold = n.wrapping_neg() % n;
-    while (m as u32) < threshold {
-        m = rng.next_u32() as u64 * n as u64;
+    ((m as u32) >= threshold).then_some((m >> 32) as usize)
+}
+
+/// A pick of a planning batch whose word [`lemire`] rejected, redrawn after the batch's words. No
+/// model entry equals it: an entry's bits 32..36 are a reward code, below 12.
+const REJECTED: u64 = u64::MAX;
+
+/// Fills `picked` with `entry(i)` for an index `i` drawn from `0..n` by [`lemire`] per word of
+/// `rng`, in order: the words are read in the RNG's buffer ([`ChaCha8Rng::with_words`]), not
+/// copied out. A rejected word is redrawn from the words after the batch's, as drawing the batch's
+/// words first and then each pick in turn does; that is done once the batch's words are all read.
+#[inline(always)]
+fn draw_batch(n: u32, picked: &mut [u64], rng: &mut ChaCha8Rng, mut entry: impl FnMut(usize) -> u64) {
+    let mut done = 0;
+    let mut rejected = false;
+    rng.with_words(picked.len(), |words| {
+        for (&w, p) in words.iter().zip(&mut picked[done..]) {
+            *p = match lemire(n, w) {
+                Some(i) => entry(i),
+                None => {
+                    rejected = true;
+                    REJECTED
+                }
+            };
+        }
+        done += words.len();
+    });
+    if rejected {
+        redraw_rejected(n, picked, rng, entry);
     }
-    (m >> 32) as usize
+}
+
+/// [`draw_batch`]'s redraws: the picks of `picked` marked [`REJECTED`], in order, each from the
+/// next words of `rng` until one is accepted.
+#[cold]
+#[inline(never)]
+fn redraw_rejected(n: u32, picked: &mut [u64], rng: &mut ChaCha8Rng, mut entry: impl FnMut(usize) -> u64) {
+    for p in picked.iter_mut().filter(|p| **p == REJECTED) {
+        let i = loop {
+            if let Some(i) = lemire(n, rng.next_u32()) {
+                break i;
+            }
+        };
+        *p = entry(i);
+    }
 }
 
 /// The Q-table (flat, `s * 26 + a`) and each row's maximum, kept exact so `max_a Q(s', a)` and
@@ -277,35 +319,42 @@ impl QTable {
         }
     }
 
-    /// One planning batch: for each word of `words` in order, a pair drawn uniformly from
-    /// `model` (by [`lemire`]), then the simulated updates of those pairs in the same order.
+    /// One planning batch of `picked.len()` simulated updates: for each of as many words of
+    /// `rng`, in order, a pair drawn uniformly from `model` ([`draw_batch`]), then the updates
+    /// of those pairs in the same order.
     ///
-    /// The pairs' model entries are gathered into `picked` (as long as `words`) before any
-    /// update, and each pair's Q entry is prefetched as soon as its address is known: the
-    /// random reads of the model and the Q-table then overlap instead of lying on each update's
-    /// dependency chain. The model does not change during a batch and the updates do not touch
-    /// the RNG, so this draws and updates exactly what drawing one pair per update would.
+    /// The pairs' model entries are gathered into `picked` before any update, and each pair's Q
+    /// entry is prefetched as soon as its address is known: the random reads of the model and
+    /// the Q-table then overlap instead of lying on each update's dependency chain. The model
+    /// does not change during a batch and the updates do not touch the RNG, so this draws and
+    /// updates exactly what drawing one pair per update would.
     ///
-    /// Kept out of line: in a small function the constants and table bases stay in registers.
+    /// Kept out of line, and the updates in a function of their own: in a small function the
+    /// constants and table bases stay in registers (with the drawing's state live as well, the
+    /// update loop reloaded three of them from the stack each iteration).
     #[inline(never)]
-    #[allow(clippy::too_many_arguments)] // The hot loop's inputs, passed as they are.
     fn plan_batch(
         &mut self,
         env: &Env,
         model: &[u64],
-        words: &[u32],
         picked: &mut [u64],
         rng: &mut ChaCha8Rng,
         alpha: f64,
         gamma: f64,
     ) {
-        let n = model.len() as u32;
-        for (&w, p) in words.iter().zip(picked.iter_mut()) {
-            let m = model[lemire(rng, n, w)];
-            prefetch(self.q.as_ptr().wrapping_add(m as u32 as usize));
-            *p = m;
-        }
-        for &m in picked.iter() {
+        let q = self.q.as_ptr();
+        draw_batch(model.len() as u32, picked, rng, |i| {
+            let m = model[i];
+            prefetch(q.wrapping_add(m as u32 as usize));
+            m
+        });
+        self.update_batch(env, picked, alpha, gamma);
+    }
+
+    /// [`QTable::update_with`] on each model entry of `picked`, in order.
+    #[inline(never)]
+    fn update_batch(&mut self, env: &Env, picked: &[u64], alpha: f64, gamma: f64) {
+        for &m in picked {
             self.update_with(env, m as u32 as usize, (m >> 32) as u32, alpha, gamma);
         }
     }
@@ -457,8 +506,7 @@ pub fn train_until(
     // Each entry holds the pair and its environment entry (`sa | packed << 32`), so a simulated
     // update makes one random memory access fewer.
     let mut model: Vec<u64> = Vec::with_capacity(n * NA);
-    let mut draws = vec![0u32; params.planning_steps.min(BATCH)];
-    let mut picked = vec![0u64; draws.len()];
+    let mut picked = vec![0u64; params.planning_steps.min(BATCH)];
     let mut stamp = vec![0u32; n];
     let mut stamp_id = 0u32;
     // (Capped so an absurd episode count cannot abort on allocation before the first episode.)
@@ -493,10 +541,7 @@ pub fn train_until(
             while left > 0 {
                 let len = left.min(BATCH);
                 left -= len;
-                let batch = &mut draws[..len];
-                // The whole batch's words in one call: cheaper per word than word by word.
-                rng.fill_words(batch);
-                qt.plan_batch(&env, &model, batch, &mut picked[..len], &mut rng, alpha, gamma);
+                qt.plan_batch(&env, &model, &mut picked[..len], &mut rng, alpha, gamma);
             }
             steps += 1;
             s = env.next(sa);
@@ -558,6 +603,45 @@ pub fn train_until(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::SeedableRng;
+
+    /// What a batch of `len` picks from `0..n` was before the words were read in place: the
+    /// batch's words copied out first (`Rng::fill`), then each pick in turn with an immediate
+    /// redraw (`rand_chacha`'s generator, word by word) while Lemire's method rejects.
+    fn reference_batch(n: u32, len: usize, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<u64> {
+        let mut words = vec![0u32; len];
+        rng.fill(&mut words[..]);
+        let threshold = n.wrapping_neg() % n;
+        words
+            .iter()
+            .map(|&w| {
+                let mut m = u64::from(w) * u64::from(n);
+                while (m as u32) < threshold {
+                    m = u64::from(rng.next_u32()) * u64::from(n);
+                }
+                m >> 32
+            })
+            .collect()
+    }
+
+    /// Batches drawn in place, rejections deferred to after the batch, against the reference, on
+    /// model sizes that reject often (`2^31 + 1`: half the words; `3 * 2^30`: a quarter), rarely
+    /// and never (powers of two), with batches that straddle refills; and the stream after them.
+    #[test]
+    fn batch_draws_are_the_sequential_draws() {
+        for n in [1u32, 3, 26, 26 * 1331, 1 << 20, 3 << 30, (1 << 31) + 1, u32::MAX] {
+            for seed in [0u64, 9] {
+                let mut ours = ChaCha8Rng::seed_from_u64(seed);
+                let mut theirs = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+                for len in [80usize, 1, 127, 256, 80, 80, 200, 3, 256, 129] {
+                    let mut picked = vec![0u64; len];
+                    draw_batch(n, &mut picked, &mut ours, |i| i as u64);
+                    assert_eq!(picked, reference_batch(n, len, &mut theirs), "n {n}, seed {seed}, len {len}");
+                    assert_eq!(ours.next_u32(), theirs.next_u32());
+                }
+            }
+        }
+    }
 
     /// FNV-1a of the outcome's `Debug` text: every path state, every episode's statistics and
     /// the length's digits (a stable hash, unlike `DefaultHasher`).
