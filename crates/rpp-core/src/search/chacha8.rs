@@ -1,11 +1,14 @@
 //! The training RNG of Dyna-Q: exactly the stream of `rand_chacha::ChaCha8Rng` with the same
-//! seed, word for word, generated 8 blocks at a time by an AVX2 kernel where the CPU has one.
+//! seed, word for word, generated 16 blocks at a time by an AVX-512 or AVX2 kernel where the CPU
+//! has one.
 //!
 //! Planning draws a word per simulated update, so generating the words was about a quarter of a
-//! training run with `rand_chacha`'s 4-block core. The kernel here computes 8 blocks in the
-//! "vertical" layout (one register per state word, one block per lane), which needs no shuffles
-//! between the rounds; only the output is transposed. Where AVX2 is missing, `rand_chacha`'s own
-//! core generates the same words.
+//! training run with `rand_chacha`'s 4-block core. The kernels here compute 16 (AVX-512) or 8
+//! (AVX2) blocks at once in the "vertical" layout (one register per state word, one block per
+//! lane), which needs no shuffles between the rounds; only the output is transposed. AVX-512
+//! also rotates in one instruction, where AVX2 needs a byte shuffle or two shifts and an or; on
+//! the bench machine that halved the time of a refill again. Where neither is available,
+//! `rand_chacha`'s own core generates the same words.
 //!
 //! The buffer is public to the crate through [`ChaCha8Rng::with_words`], so a planning batch reads
 //! its words where they were generated instead of copying them out.
@@ -16,8 +19,9 @@ use rand_chacha::ChaCha8Core;
 
 /// Words in one ChaCha block.
 const BLOCK_WORDS: usize = 16;
-/// Blocks per refill: one per 32-bit lane of an AVX2 register.
-const BLOCKS: usize = 8;
+/// Blocks per refill: one per 32-bit lane of an AVX-512 register (two AVX2 calls, four of the
+/// fallback).
+const BLOCKS: usize = 16;
 /// Words in [`ChaCha8Rng`]'s buffer.
 const WORDS: usize = BLOCK_WORDS * BLOCKS;
 
@@ -25,21 +29,45 @@ const WORDS: usize = BLOCK_WORDS * BLOCKS;
 /// agree anyway, which the tests check).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Kernel {
-    /// `rand_chacha`'s core (4 blocks a call, two calls a refill).
+    /// `rand_chacha`'s core (4 blocks a call).
     Core,
     /// [`avx2::blocks8`].
     #[cfg(target_arch = "x86_64")]
     Avx2,
+    /// [`avx512::blocks16`].
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
 }
 
 impl Kernel {
     /// The fastest kernel this CPU runs.
     fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return Kernel::Avx2;
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Kernel::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Kernel::Avx2;
+            }
         }
         Kernel::Core
+    }
+
+    /// Every kernel this CPU runs (for the tests, which compare them).
+    #[cfg(test)]
+    fn available() -> Vec<Self> {
+        let mut k = vec![Kernel::Core];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                k.push(Kernel::Avx2);
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                k.push(Kernel::Avx512);
+            }
+        }
+        k
     }
 }
 
@@ -53,9 +81,9 @@ struct Buffer([u32; WORDS]);
 /// at the last word takes the next refill's first word as its high half), so a buffer of 8 blocks
 /// instead of their 4 yields the same draws.
 pub(super) struct ChaCha8Rng {
-    /// The key, as the state's words 4..12 (for the AVX2 kernel).
+    /// The key, as the state's words 4..12 (for the SIMD kernels).
     key: [u32; 8],
-    /// The counter of the next block to generate (for the AVX2 kernel).
+    /// The counter of the next block to generate (for the SIMD kernels).
     block: u64,
     /// The same state for the fallback kernel, which keeps its own counter.
     core: ChaCha8Core,
@@ -90,19 +118,29 @@ impl ChaCha8Rng {
         }
     }
 
-    /// Fills the buffer with the next 8 blocks and sets the read position to `index`.
+    /// Fills the buffer with the next 16 blocks and sets the read position to `index`.
     #[inline]
     fn generate_and_set(&mut self, index: usize) {
         match self.kernel {
             Kernel::Core => refill_core(&mut self.core, &mut self.buf.0),
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx2 => {
-                // SAFETY: `Kernel::Avx2` is only chosen where `Kernel::detect` found AVX2 (or by a
-                // test that checks for it first).
-                unsafe { avx2::blocks8(&self.key, self.block, &mut self.buf.0) };
-                self.block = self.block.wrapping_add(BLOCKS as u64);
+                let (halves, _) = self.buf.0.as_chunks_mut::<{ WORDS / 2 }>();
+                for (i, half) in halves.iter_mut().enumerate() {
+                    let counter = self.block.wrapping_add((i * BLOCKS / 2) as u64);
+                    // SAFETY: `Kernel::Avx2` is only chosen where the CPU has AVX2
+                    // (`Kernel::detect`, `Kernel::available`).
+                    unsafe { avx2::blocks8(&self.key, counter, half) };
+                }
+            }
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => {
+                // SAFETY: `Kernel::Avx512` is only chosen where the CPU has AVX-512F
+                // (`Kernel::detect`, `Kernel::available`).
+                unsafe { avx512::blocks16(&self.key, self.block, &mut self.buf.0) };
             }
         }
+        self.block = self.block.wrapping_add(BLOCKS as u64);
         self.index = index;
     }
 
@@ -175,23 +213,35 @@ impl RngCore for ChaCha8Rng {
     }
 }
 
-/// The fallback refill: two calls of `rand_chacha`'s core, 4 blocks each, in counter order.
+/// The fallback refill: calls of `rand_chacha`'s core, 4 blocks each, in counter order.
 fn refill_core(core: &mut ChaCha8Core, out: &mut [u32; WORDS]) {
     let mut results = <ChaCha8Core as BlockRngCore>::Results::default();
-    for half in out.chunks_exact_mut(WORDS / 2) {
+    for quarter in out.chunks_exact_mut(WORDS / 4) {
         core.generate(&mut results);
-        half.copy_from_slice(results.as_ref());
+        quarter.copy_from_slice(results.as_ref());
     }
+}
+
+/// The state's words 0..4, "expand 32-byte k".
+#[cfg(target_arch = "x86_64")]
+const SIGMA: [u32; 4] = [0x6170_7865, 0x3320_646e, 0x7962_2d32, 0x6b20_6574];
+
+/// The 64-bit counters of blocks `counter .. counter + N`, split into their low and high words
+/// (the state's words 12 and 13), one per lane.
+#[cfg(target_arch = "x86_64")]
+fn counter_lanes<const N: usize>(counter: u64) -> ([i32; N], [i32; N]) {
+    let lane = |j: usize| counter.wrapping_add(j as u64);
+    (std::array::from_fn(|j| lane(j) as u32 as i32), std::array::from_fn(|j| (lane(j) >> 32) as u32 as i32))
 }
 
 /// The AVX2 kernel: ChaCha with 8 rounds on 8 consecutive blocks, one per lane.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{BLOCKS, BLOCK_WORDS, WORDS};
+    use super::{counter_lanes, BLOCK_WORDS, SIGMA};
     use std::arch::x86_64::*;
 
-    /// The state's words 0..4, "expand 32-byte k".
-    const SIGMA: [u32; 4] = [0x6170_7865, 0x3320_646e, 0x7962_2d32, 0x6b20_6574];
+    /// Words of the 8 blocks of one call.
+    const WORDS: usize = 8 * BLOCK_WORDS;
 
     /// The byte shuffles that rotate each 32-bit word left by 16 and by 8 bits: one shuffle
     /// instead of two shifts and an or.
@@ -264,9 +314,7 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     fn input(key: &[u32; 8], counter: u64) -> [__m256i; 16] {
         let splat = |w: u32| _mm256_set1_epi32(w as i32);
-        let lane = |j: i32| counter.wrapping_add(j as u64);
-        let lo = |j| lane(j) as u32 as i32;
-        let hi = |j| (lane(j) >> 32) as u32 as i32;
+        let (lo, hi) = counter_lanes::<8>(counter);
         [
             splat(SIGMA[0]),
             splat(SIGMA[1]),
@@ -280,8 +328,8 @@ mod avx2 {
             splat(key[5]),
             splat(key[6]),
             splat(key[7]),
-            _mm256_setr_epi32(lo(0), lo(1), lo(2), lo(3), lo(4), lo(5), lo(6), lo(7)),
-            _mm256_setr_epi32(hi(0), hi(1), hi(2), hi(3), hi(4), hi(5), hi(6), hi(7)),
+            _mm256_setr_epi32(lo[0], lo[1], lo[2], lo[3], lo[4], lo[5], lo[6], lo[7]),
+            _mm256_setr_epi32(hi[0], hi[1], hi[2], hi[3], hi[4], hi[5], hi[6], hi[7]),
             _mm256_setzero_si256(),
             _mm256_setzero_si256(),
         ]
@@ -324,7 +372,6 @@ mod avx2 {
     /// into `out`: what two calls of `rand_chacha::ChaCha8Core::generate` give at that counter.
     #[target_feature(enable = "avx2")]
     pub(super) fn blocks8(key: &[u32; 8], counter: u64, out: &mut [u32; WORDS]) {
-        const { assert!(BLOCKS == 8 && WORDS == 8 * BLOCK_WORDS) };
         let r = Rotations::new();
         let start = input(key, counter);
         let mut x = start;
@@ -336,6 +383,132 @@ mod avx2 {
         }
         store_transposed(&x, 0, out);
         store_transposed(&x, 8, out);
+    }
+}
+
+/// The AVX-512 kernel: ChaCha with 8 rounds on 16 consecutive blocks, one per lane.
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::{counter_lanes, BLOCK_WORDS, SIGMA, WORDS};
+    use std::arch::x86_64::*;
+
+    /// The ChaCha quarter round on four state words of 16 blocks.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn quarter(
+        (mut a, mut b, mut c, mut d): (__m512i, __m512i, __m512i, __m512i),
+    ) -> (__m512i, __m512i, __m512i, __m512i) {
+        a = _mm512_add_epi32(a, b);
+        d = _mm512_rol_epi32::<16>(_mm512_xor_si512(d, a));
+        c = _mm512_add_epi32(c, d);
+        b = _mm512_rol_epi32::<12>(_mm512_xor_si512(b, c));
+        a = _mm512_add_epi32(a, b);
+        d = _mm512_rol_epi32::<8>(_mm512_xor_si512(d, a));
+        c = _mm512_add_epi32(c, d);
+        b = _mm512_rol_epi32::<7>(_mm512_xor_si512(b, c));
+        (a, b, c, d)
+    }
+
+    /// A column round and a diagonal round.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn double_round(x: &mut [__m512i; 16]) {
+        (x[0], x[4], x[8], x[12]) = quarter((x[0], x[4], x[8], x[12]));
+        (x[1], x[5], x[9], x[13]) = quarter((x[1], x[5], x[9], x[13]));
+        (x[2], x[6], x[10], x[14]) = quarter((x[2], x[6], x[10], x[14]));
+        (x[3], x[7], x[11], x[15]) = quarter((x[3], x[7], x[11], x[15]));
+        (x[0], x[5], x[10], x[15]) = quarter((x[0], x[5], x[10], x[15]));
+        (x[1], x[6], x[11], x[12]) = quarter((x[1], x[6], x[11], x[12]));
+        (x[2], x[7], x[8], x[13]) = quarter((x[2], x[7], x[8], x[13]));
+        (x[3], x[4], x[9], x[14]) = quarter((x[3], x[4], x[9], x[14]));
+    }
+
+    /// 16 words as the lanes of a register, lane `j` = `w[j]`.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn lanes(w: &[i32; 16]) -> __m512i {
+        // SAFETY: `w` is 16 readable `i32`s, the 64 bytes an unaligned load reads.
+        unsafe { _mm512_loadu_si512(w.as_ptr().cast()) }
+    }
+
+    /// The input state of blocks `counter .. counter + 16`, one per lane, laid out as in
+    /// `avx2::input`.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn input(key: &[u32; 8], counter: u64) -> [__m512i; 16] {
+        let (lo, hi) = counter_lanes::<16>(counter);
+        let mut x = [_mm512_setzero_si512(); 16];
+        for (v, &w) in x.iter_mut().zip(SIGMA.iter().chain(key)) {
+            *v = _mm512_set1_epi32(w as i32);
+        }
+        x[12] = lanes(&lo);
+        x[13] = lanes(&hi);
+        // Words 14 and 15: stream 0.
+        x
+    }
+
+    /// The 4x4 transposes of 32-bit words within each 128-bit lane: of rows `a, b, c, d`
+    /// (words `4g .. 4g + 4`, lane `j` block `j`), output `k` holds in its 128-bit lane `l` those
+    /// four words of block `4 l + k`.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn transpose_in_lanes([a, b, c, d]: [__m512i; 4]) -> [__m512i; 4] {
+        let (t0, t1) = (_mm512_unpacklo_epi32(a, b), _mm512_unpackhi_epi32(a, b));
+        let (t2, t3) = (_mm512_unpacklo_epi32(c, d), _mm512_unpackhi_epi32(c, d));
+        [
+            _mm512_unpacklo_epi64(t0, t2),
+            _mm512_unpackhi_epi64(t0, t2),
+            _mm512_unpacklo_epi64(t1, t3),
+            _mm512_unpackhi_epi64(t1, t3),
+        ]
+    }
+
+    /// The 4x4 transpose of 128-bit lanes: output `l` is lane `l` of each of `v`, in order.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn transpose_lanes([v0, v1, v2, v3]: [__m512i; 4]) -> [__m512i; 4] {
+        // 0x88 takes lanes 0 and 2 of each operand, 0xdd lanes 1 and 3.
+        let (t0, t1) = (_mm512_shuffle_i32x4::<0x88>(v0, v1), _mm512_shuffle_i32x4::<0xdd>(v0, v1));
+        let (t2, t3) = (_mm512_shuffle_i32x4::<0x88>(v2, v3), _mm512_shuffle_i32x4::<0xdd>(v2, v3));
+        [
+            _mm512_shuffle_i32x4::<0x88>(t0, t2),
+            _mm512_shuffle_i32x4::<0x88>(t1, t3),
+            _mm512_shuffle_i32x4::<0xdd>(t0, t2),
+            _mm512_shuffle_i32x4::<0xdd>(t1, t3),
+        ]
+    }
+
+    /// Writes the 16 state words of 16 blocks (`x[i]` is word `i`, lane `j` block `j`) to `out`
+    /// block after block: a 16x16 transpose of 32-bit words.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn store_transposed(x: &[__m512i; 16], out: &mut [u32; WORDS]) {
+        let v: [[__m512i; 4]; 4] =
+            std::array::from_fn(|g| transpose_in_lanes([x[4 * g], x[4 * g + 1], x[4 * g + 2], x[4 * g + 3]]));
+        let (blocks, _) = out.as_chunks_mut::<BLOCK_WORDS>();
+        for k in 0..4 {
+            let rows = transpose_lanes([v[0][k], v[1][k], v[2][k], v[3][k]]);
+            for (l, row) in rows.into_iter().enumerate() {
+                let dst = &mut blocks[4 * l + k];
+                // SAFETY: `dst` is 16 writable `u32`s, the 64 bytes an unaligned store writes.
+                unsafe { _mm512_storeu_si512(dst.as_mut_ptr().cast(), row) };
+            }
+        }
+    }
+
+    /// Blocks `counter .. counter + 16` of the key's stream 0, with 8 rounds, block after block
+    /// into `out`: what four calls of `rand_chacha::ChaCha8Core::generate` give at that counter.
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn blocks16(key: &[u32; 8], counter: u64, out: &mut [u32; WORDS]) {
+        let start = input(key, counter);
+        let mut x = start;
+        for _ in 0..4 {
+            double_round(&mut x);
+        }
+        for (w, s) in x.iter_mut().zip(start) {
+            *w = _mm512_add_epi32(*w, s);
+        }
+        store_transposed(&x, out);
     }
 }
 
@@ -390,11 +563,7 @@ mod tests {
 
     /// The kernels this CPU can run.
     fn kernels() -> Vec<Kernel> {
-        let mut k = vec![Kernel::Core];
-        if Kernel::detect() != Kernel::Core {
-            k.push(Kernel::detect());
-        }
-        k
+        Kernel::available()
     }
 
     /// The training RNG must be `ChaCha8Rng`'s stream draw for draw, whatever the mix of calls
@@ -427,42 +596,38 @@ mod tests {
         }
     }
 
-    /// The AVX2 kernel gives the fallback's words refill after refill.
+    /// Each SIMD kernel gives the fallback's words refill after refill.
     #[test]
-    fn avx2_kernel_is_the_core_kernel() {
-        let Some(avx2) = kernels().get(1).copied() else {
-            eprintln!("no AVX2 on this CPU: nothing to compare");
-            return;
-        };
-        for seed in [0u64, 3, 1 << 40, u64::MAX] {
-            let mut a = ChaCha8Rng::with_kernel(seed, avx2);
-            let mut b = ChaCha8Rng::with_kernel(seed, Kernel::Core);
-            for _ in 0..64 {
-                a.generate_and_set(0);
-                b.generate_and_set(0);
-                assert_eq!(a.buf.0, b.buf.0);
+    fn simd_kernels_are_the_core_kernel() {
+        for kernel in kernels().into_iter().skip(1) {
+            for seed in [0u64, 3, 1 << 40, u64::MAX] {
+                let mut a = ChaCha8Rng::with_kernel(seed, kernel);
+                let mut b = ChaCha8Rng::with_kernel(seed, Kernel::Core);
+                for _ in 0..64 {
+                    a.generate_and_set(0);
+                    b.generate_and_set(0);
+                    assert_eq!(a.buf.0, b.buf.0, "{kernel:?}");
+                }
             }
         }
     }
 
-    /// The AVX2 kernel's counter carry into word 13 and its wrap at 2^64, against `rand_chacha`
-    /// positioned at the same block.
-    #[cfg(target_arch = "x86_64")]
+    /// The SIMD kernels' counter carry into word 13 and their wrap at 2^64 (inside one call and
+    /// between calls), against `rand_chacha` positioned at the same block.
     #[test]
-    fn avx2_kernel_carries_the_block_counter() {
-        if !std::arch::is_x86_feature_detected!("avx2") {
-            return;
-        }
-        for start in [(1u64 << 32) - 3, u64::MAX - 4, u64::MAX] {
-            let mut ours = ChaCha8Rng::with_kernel(5, Kernel::Avx2);
-            ours.block = start;
-            let mut theirs = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-            theirs.set_word_pos(u128::from(start) * BLOCK_WORDS as u128);
-            for _ in 0..3 {
-                let mut want = [0u32; WORDS];
-                theirs.fill(&mut want[..]);
-                ours.generate_and_set(0);
-                assert_eq!(ours.buf.0, want, "blocks from {start}");
+    fn simd_kernels_carry_the_block_counter() {
+        for kernel in kernels().into_iter().skip(1) {
+            for start in [(1u64 << 32) - 3, (1u64 << 32) - 8, u64::MAX - 4, u64::MAX - 15, u64::MAX] {
+                let mut ours = ChaCha8Rng::with_kernel(5, kernel);
+                ours.block = start;
+                let mut theirs = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+                theirs.set_word_pos(u128::from(start) * BLOCK_WORDS as u128);
+                for _ in 0..3 {
+                    let mut want = [0u32; WORDS];
+                    theirs.fill(&mut want[..]);
+                    ours.generate_and_set(0);
+                    assert_eq!(ours.buf.0, want, "{kernel:?}, blocks from {start}");
+                }
             }
         }
     }
