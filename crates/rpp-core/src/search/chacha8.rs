@@ -35,7 +35,7 @@ enum Kernel {
     #[cfg(target_arch = "x86_64")]
     Avx2,
     /// [`avx512::blocks16`].
-    #[cfg(target_arch = "x86_64")]
+    #[cfg(all(target_arch = "x86_64", rpp_avx512))]
     Avx512,
 }
 
@@ -44,6 +44,7 @@ impl Kernel {
     fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
+            #[cfg(rpp_avx512)]
             if std::arch::is_x86_feature_detected!("avx512f") {
                 return Kernel::Avx512;
             }
@@ -63,6 +64,7 @@ impl Kernel {
             if std::arch::is_x86_feature_detected!("avx2") {
                 k.push(Kernel::Avx2);
             }
+            #[cfg(rpp_avx512)]
             if std::arch::is_x86_feature_detected!("avx512f") {
                 k.push(Kernel::Avx512);
             }
@@ -75,6 +77,19 @@ impl Kernel {
 /// batch's loads do not split lines.
 #[repr(C, align(64))]
 struct Buffer([u32; WORDS]);
+
+#[cfg(target_arch = "x86_64")]
+impl Buffer {
+    /// The first and the second half, for the 8-block AVX2 kernel.
+    fn halves(&mut self) -> (&mut [u32; avx2::WORDS], &mut [u32; avx2::WORDS]) {
+        const { assert!(2 * avx2::WORDS == WORDS) };
+        let (a, b) = self.0.split_at_mut(avx2::WORDS);
+        match (a.try_into(), b.try_into()) {
+            (Ok(a), Ok(b)) => (a, b),
+            _ => unreachable!("two halves of {WORDS} words are {} words each", avx2::WORDS),
+        }
+    }
+}
 
 /// `rand_chacha::ChaCha8Rng`'s stream with `rand_core::block::BlockRng`'s rules for consuming
 /// it. Those rules read the word stream contiguously whatever the buffer's length (a `next_u64`
@@ -125,15 +140,16 @@ impl ChaCha8Rng {
             Kernel::Core => refill_core(&mut self.core, &mut self.buf.0),
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx2 => {
-                let (halves, _) = self.buf.0.as_chunks_mut::<{ WORDS / 2 }>();
-                for (i, half) in halves.iter_mut().enumerate() {
-                    let counter = self.block.wrapping_add((i * BLOCKS / 2) as u64);
-                    // SAFETY: `Kernel::Avx2` is only chosen where the CPU has AVX2
-                    // (`Kernel::detect`, `Kernel::available`).
-                    unsafe { avx2::blocks8(&self.key, counter, half) };
+                let (first, second) = self.buf.halves();
+                let later = self.block.wrapping_add((BLOCKS / 2) as u64);
+                // SAFETY: `Kernel::Avx2` is only chosen where the CPU has AVX2
+                // (`Kernel::detect`, `Kernel::available`).
+                unsafe {
+                    avx2::blocks8(&self.key, self.block, first);
+                    avx2::blocks8(&self.key, later, second);
                 }
             }
-            #[cfg(target_arch = "x86_64")]
+            #[cfg(all(target_arch = "x86_64", rpp_avx512))]
             Kernel::Avx512 => {
                 // SAFETY: `Kernel::Avx512` is only chosen where the CPU has AVX-512F
                 // (`Kernel::detect`, `Kernel::available`).
@@ -235,13 +251,16 @@ fn counter_lanes<const N: usize>(counter: u64) -> ([i32; N], [i32; N]) {
 }
 
 /// The AVX2 kernel: ChaCha with 8 rounds on 8 consecutive blocks, one per lane.
+///
+/// Its functions are `unsafe` only because they need AVX2, which the caller must make sure the
+/// CPU has (safe `#[target_feature]` functions need a newer compiler than the crate's minimum).
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{counter_lanes, BLOCK_WORDS, SIGMA};
     use std::arch::x86_64::*;
 
     /// Words of the 8 blocks of one call.
-    const WORDS: usize = 8 * BLOCK_WORDS;
+    pub(super) const WORDS: usize = 8 * BLOCK_WORDS;
 
     /// The byte shuffles that rotate each 32-bit word left by 16 and by 8 bits: one shuffle
     /// instead of two shifts and an or.
@@ -251,34 +270,32 @@ mod avx2 {
         by8: __m256i,
     }
 
-    impl Rotations {
-        #[inline]
-        #[target_feature(enable = "avx2")]
-        fn new() -> Self {
-            // Destination byte `i` of each word takes source byte `(i - r / 8) mod 4`.
-            let by16 = _mm256_setr_epi8(
-                2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13, //
-                2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13,
-            );
-            let by8 = _mm256_setr_epi8(
-                3, 0, 1, 2, 7, 4, 5, 6, 11, 8, 9, 10, 15, 12, 13, 14, //
-                3, 0, 1, 2, 7, 4, 5, 6, 11, 8, 9, 10, 15, 12, 13, 14,
-            );
-            Rotations { by16, by8 }
-        }
+    /// [`Rotations`]: destination byte `i` of each word takes source byte `(i - r / 8) mod 4`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn rotations() -> Rotations {
+        let by16 = _mm256_setr_epi8(
+            2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13, //
+            2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13,
+        );
+        let by8 = _mm256_setr_epi8(
+            3, 0, 1, 2, 7, 4, 5, 6, 11, 8, 9, 10, 15, 12, 13, 14, //
+            3, 0, 1, 2, 7, 4, 5, 6, 11, 8, 9, 10, 15, 12, 13, 14,
+        );
+        Rotations { by16, by8 }
     }
 
     /// Each word rotated left by `L` bits (`R = 32 - L`).
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn rotl<const L: i32, const R: i32>(x: __m256i) -> __m256i {
+    unsafe fn rotl<const L: i32, const R: i32>(x: __m256i) -> __m256i {
         _mm256_or_si256(_mm256_slli_epi32::<L>(x), _mm256_srli_epi32::<R>(x))
     }
 
     /// The ChaCha quarter round on four state words of 8 blocks.
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn quarter(
+    unsafe fn quarter(
         r: Rotations,
         (mut a, mut b, mut c, mut d): (__m256i, __m256i, __m256i, __m256i),
     ) -> (__m256i, __m256i, __m256i, __m256i) {
@@ -296,7 +313,7 @@ mod avx2 {
     /// A column round and a diagonal round.
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn double_round(r: Rotations, x: &mut [__m256i; 16]) {
+    unsafe fn double_round(r: Rotations, x: &mut [__m256i; 16]) {
         (x[0], x[4], x[8], x[12]) = quarter(r, (x[0], x[4], x[8], x[12]));
         (x[1], x[5], x[9], x[13]) = quarter(r, (x[1], x[5], x[9], x[13]));
         (x[2], x[6], x[10], x[14]) = quarter(r, (x[2], x[6], x[10], x[14]));
@@ -312,35 +329,25 @@ mod avx2 {
     /// (words 14, 15), as `rand_chacha` lays it out.
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn input(key: &[u32; 8], counter: u64) -> [__m256i; 16] {
-        let splat = |w: u32| _mm256_set1_epi32(w as i32);
+    unsafe fn input(key: &[u32; 8], counter: u64) -> [__m256i; 16] {
         let (lo, hi) = counter_lanes::<8>(counter);
-        [
-            splat(SIGMA[0]),
-            splat(SIGMA[1]),
-            splat(SIGMA[2]),
-            splat(SIGMA[3]),
-            splat(key[0]),
-            splat(key[1]),
-            splat(key[2]),
-            splat(key[3]),
-            splat(key[4]),
-            splat(key[5]),
-            splat(key[6]),
-            splat(key[7]),
-            _mm256_setr_epi32(lo[0], lo[1], lo[2], lo[3], lo[4], lo[5], lo[6], lo[7]),
-            _mm256_setr_epi32(hi[0], hi[1], hi[2], hi[3], hi[4], hi[5], hi[6], hi[7]),
-            _mm256_setzero_si256(),
-            _mm256_setzero_si256(),
-        ]
+        let mut x = [_mm256_setzero_si256(); 16];
+        for (v, &w) in x.iter_mut().zip(SIGMA.iter().chain(key)) {
+            *v = _mm256_set1_epi32(w as i32);
+        }
+        x[12] = _mm256_setr_epi32(lo[0], lo[1], lo[2], lo[3], lo[4], lo[5], lo[6], lo[7]);
+        x[13] = _mm256_setr_epi32(hi[0], hi[1], hi[2], hi[3], hi[4], hi[5], hi[6], hi[7]);
+        // Words 14 and 15: stream 0.
+        x
     }
 
     /// Writes the state words `first .. first + 8` of 8 blocks (`x[i]` is word `i`, lane `j`
     /// block `j`) to `out` block after block: an 8x8 transpose of 32-bit words.
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn store_transposed(x: &[__m256i; 16], first: usize, out: &mut [u32; WORDS]) {
-        let [r0, r1, r2, r3, r4, r5, r6, r7]: [__m256i; 8] = std::array::from_fn(|i| x[first + i]);
+    unsafe fn store_transposed(x: &[__m256i; 16], first: usize, out: &mut [u32; WORDS]) {
+        let [r0, r1, r2, r3, r4, r5, r6, r7] = [0, 1, 2, 3, 4, 5, 6, 7].map(|i| x[first + i]);
+        // Pairs of words: t0 = (r0 r1 of lanes 0, 1 | 4, 5), t1 = (lanes 2, 3 | 6, 7), ...
         let (t0, t1) = (_mm256_unpacklo_epi32(r0, r1), _mm256_unpackhi_epi32(r0, r1));
         let (t2, t3) = (_mm256_unpacklo_epi32(r2, r3), _mm256_unpackhi_epi32(r2, r3));
         let (t4, t5) = (_mm256_unpacklo_epi32(r4, r5), _mm256_unpackhi_epi32(r4, r5));
@@ -370,9 +377,12 @@ mod avx2 {
 
     /// Blocks `counter .. counter + 8` of the key's stream 0, with 8 rounds, block after block
     /// into `out`: what two calls of `rand_chacha::ChaCha8Core::generate` give at that counter.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
-    pub(super) fn blocks8(key: &[u32; 8], counter: u64, out: &mut [u32; WORDS]) {
-        let r = Rotations::new();
+    pub(super) unsafe fn blocks8(key: &[u32; 8], counter: u64, out: &mut [u32; WORDS]) {
+        let r = rotations();
         let start = input(key, counter);
         let mut x = start;
         for _ in 0..4 {
@@ -387,7 +397,11 @@ mod avx2 {
 }
 
 /// The AVX-512 kernel: ChaCha with 8 rounds on 16 consecutive blocks, one per lane.
-#[cfg(target_arch = "x86_64")]
+///
+/// Built only by compilers that have its intrinsics (`rpp_avx512`, set by the build script):
+/// clippy judges them by the crate's older minimum version, hence the `allow`.
+#[cfg(all(target_arch = "x86_64", rpp_avx512))]
+#[allow(clippy::incompatible_msrv)]
 mod avx512 {
     use super::{counter_lanes, BLOCK_WORDS, SIGMA, WORDS};
     use std::arch::x86_64::*;
