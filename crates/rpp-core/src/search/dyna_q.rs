@@ -229,6 +229,9 @@ const REJECTED: u64 = u64::MAX;
 /// `rng`, in order: the words are read in the RNG's buffer ([`ChaCha8Rng::with_words`]), not
 /// copied out. A rejected word is redrawn from the words after the batch's, as drawing the batch's
 /// words first and then each pick in turn does; that is done once the batch's words are all read.
+///
+/// `entry` is only called with `i < n`: [`lemire`]'s index is the high half of `w * n`, a `u32`
+/// times `n` (callers may rely on this to skip bounds checks).
 #[inline(always)]
 fn draw_batch(n: u32, picked: &mut [u64], rng: &mut ChaCha8Rng, mut entry: impl FnMut(usize) -> u64) {
     let mut done = 0;
@@ -344,7 +347,10 @@ impl QTable {
     ) {
         let q = self.q.as_ptr();
         draw_batch(model.len() as u32, picked, rng, |i| {
-            let m = model[i];
+            debug_assert!(i < model.len());
+            // SAFETY: `draw_batch` passes indices below its `n`, here `model.len()`, which fits
+            // in a `u32` (at most `MAX_STATES * 26 < 2^32` pairs), so the cast kept it whole.
+            let m = unsafe { *model.get_unchecked(i) };
             prefetch(q.wrapping_add(m as u32 as usize));
             m
         });
