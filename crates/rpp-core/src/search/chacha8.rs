@@ -7,11 +7,11 @@
 //! (AVX2) blocks at once in the "vertical" layout (one register per state word, one block per
 //! lane), which needs no shuffles between the rounds; only the output is transposed. AVX-512
 //! also rotates in one instruction, where AVX2 needs a byte shuffle or two shifts and an or; on
-//! the bench machine that halved the time of a refill again. Where neither is available,
-//! `rand_chacha`'s own core generates the same words.
+//! the bench machine that took the words' share of a run from 7 ms to 4 ms. Where neither is
+//! available, `rand_chacha`'s own core generates the same words.
 //!
-//! The buffer is public to the crate through [`ChaCha8Rng::with_words`], so a planning batch reads
-//! its words where they were generated instead of copying them out.
+//! The buffer is open to the search module through [`ChaCha8Rng::with_words`], so a planning
+//! batch reads its words where they were generated instead of copying them out.
 
 use rand::rand_core::block::BlockRngCore;
 use rand::{RngCore, SeedableRng};
@@ -25,7 +25,7 @@ const BLOCKS: usize = 16;
 /// Words in [`ChaCha8Rng`]'s buffer.
 const WORDS: usize = BLOCK_WORDS * BLOCKS;
 
-/// Which generator fills the buffer. Chosen once per RNG, so one stream never mixes the two (they
+/// Which generator fills the buffer. Chosen once per RNG, so one stream never mixes kernels (they
 /// agree anyway, which the tests check).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Kernel {
@@ -93,8 +93,8 @@ impl Buffer {
 
 /// `rand_chacha::ChaCha8Rng`'s stream with `rand_core::block::BlockRng`'s rules for consuming
 /// it. Those rules read the word stream contiguously whatever the buffer's length (a `next_u64`
-/// at the last word takes the next refill's first word as its high half), so a buffer of 8 blocks
-/// instead of their 4 yields the same draws.
+/// at the last word takes the next refill's first word as its high half), so a buffer of 16
+/// blocks instead of their 4 yields the same draws.
 pub(super) struct ChaCha8Rng {
     /// The key, as the state's words 4..12 (for the SIMD kernels).
     key: [u32; 8],
@@ -564,7 +564,7 @@ mod tests {
         }
     }
 
-    /// Mixed draws against `rand_chacha`, with both kernels where the CPU has AVX2.
+    /// `ops` mixed draws from `kernel`'s stream against `rand_chacha`'s.
     fn check_mixed(seed: u64, kernel: Kernel, ops: usize) {
         let mut ours = ChaCha8Rng::with_kernel(seed, kernel);
         let mut theirs = rand_chacha::ChaCha8Rng::seed_from_u64(seed);

@@ -656,7 +656,7 @@ mod tests {
     }
 
     /// Training outcomes, pinned: a faster RNG or planning loop must not change a single draw.
-    /// (Recorded before the RNG generated 8 blocks a refill and batches read its buffer in place;
+    /// (Recorded before the RNG had SIMD kernels of its own and batches read its buffer in place;
     /// runs with one batch per step, none, and two, both rewards, early stopping.)
     #[test]
     fn training_outcomes_are_pinned() {
