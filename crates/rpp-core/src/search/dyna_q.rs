@@ -1,12 +1,11 @@
 //! Dyna-Q and Q-learning on the lattice (SPEC §5.2; paper eq. 2, 6, 7, §3.2.5).
 
 use super::astar::bfs;
+use super::chacha8::ChaCha8Rng;
 use super::{LatticePath, Phase1Error, Phase1Problem};
 use crate::config::Reward;
 use crate::lattice::{action_axes, ACTIONS, MOVE_LENGTH};
-use rand::rand_core::block::BlockRngCore;
-use rand::{Rng, RngCore, SeedableRng};
-use rand_chacha::ChaCha8Core;
+use rand::{Rng, RngCore};
 
 /// Learning parameters of eq. 2, 6 and 7 (SPEC §5.2).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -186,89 +185,6 @@ impl Env {
     }
 }
 
-/// The training RNG: exactly the stream of `rand_chacha::ChaCha8Rng` with the same seed (its
-/// core generates the words, 4 blocks at a time; only the buffer of those 64 words is kept
-/// here, with `BlockRng`'s rules for consuming it). Owning the buffer lets a planning batch copy
-/// its words out in one or two `memcpy`s, where `Rng::fill` goes through the byte-wise
-/// `fill_bytes`; that path cost about a quarter as much as generating the words.
-struct ChaCha8Rng {
-    core: ChaCha8Core,
-    results: <ChaCha8Core as BlockRngCore>::Results,
-    /// The next unread word of `results`; `WORDS` when they are all read.
-    index: usize,
-}
-
-/// Words in `ChaCha8Rng::results`.
-const WORDS: usize = 64;
-
-impl ChaCha8Rng {
-    fn seed_from_u64(seed: u64) -> Self {
-        ChaCha8Rng { core: ChaCha8Core::seed_from_u64(seed), results: Default::default(), index: WORDS }
-    }
-
-    #[inline]
-    fn generate_and_set(&mut self, index: usize) {
-        self.core.generate(&mut self.results);
-        self.index = index;
-    }
-
-    /// `dest.len()` words, in stream order: what `Rng::fill` on `dest` gives on a little-endian
-    /// machine (there `fill_bytes` consumes whole words).
-    #[inline]
-    fn fill_words(&mut self, dest: &mut [u32]) {
-        let mut done = 0;
-        while done < dest.len() {
-            if self.index >= WORDS {
-                self.generate_and_set(0);
-            }
-            let k = (WORDS - self.index).min(dest.len() - done);
-            dest[done..done + k].copy_from_slice(&self.results.as_ref()[self.index..self.index + k]);
-            self.index += k;
-            done += k;
-        }
-    }
-}
-
-/// `rand_core::block::BlockRng`'s `RngCore`, rule for rule.
-impl RngCore for ChaCha8Rng {
-    #[inline]
-    fn next_u32(&mut self) -> u32 {
-        if self.index >= WORDS {
-            self.generate_and_set(0);
-        }
-        let value = self.results.as_ref()[self.index];
-        self.index += 1;
-        value
-    }
-
-    #[inline]
-    fn next_u64(&mut self) -> u64 {
-        let read_u64 =
-            |results: &[u32], index: usize| (u64::from(results[index + 1]) << 32) | u64::from(results[index]);
-        let index = self.index;
-        if index < WORDS - 1 {
-            self.index += 2;
-            read_u64(self.results.as_ref(), index)
-        } else if index >= WORDS {
-            self.generate_and_set(2);
-            read_u64(self.results.as_ref(), 0)
-        } else {
-            let x = u64::from(self.results.as_ref()[WORDS - 1]);
-            self.generate_and_set(1);
-            let y = u64::from(self.results.as_ref()[0]);
-            (y << 32) | x
-        }
-    }
-
-    fn fill_bytes(&mut self, dest: &mut [u8]) {
-        // Word by word, little-endian, a partial last word consumed whole (`fill_via_chunks`).
-        for chunk in dest.chunks_mut(4) {
-            let w = self.next_u32().to_le_bytes();
-            chunk.copy_from_slice(&w[..chunk.len()]);
-        }
-    }
-}
-
 /// Planning draws are made in batches of at most this many words.
 const BATCH: usize = 256;
 
@@ -286,25 +202,70 @@ fn prefetch(p: *const f64) {
 }
 
 /// Lemire's multiply-and-reject for a draw from `0..n` (`0 < n`): the index for the word `w`,
-/// exact (no modulo bias); a rejected word (probability below `n / 2^32`) is redrawn from `rng`.
+/// exact (no modulo bias), or `None` when the word is rejected (probability below `n / 2^32`)
+/// and the next word of the stream must be tried instead.
 #[inline(always)]
-fn lemire(rng: &mut ChaCha8Rng, n: u32, w: u32) -> usize {
+fn lemire(n: u32, w: u32) -> Option<usize> {
     let m = w as u64 * n as u64;
     if (m as u32) < n {
-        return lemire_slow(rng, n, m);
+        return lemire_slow(n, m);
     }
-    (m >> 32) as usize
+    Some((m >> 32) as usize)
 }
 
 /// [`lemire`]'s rare path: the low half of `m` is below `n`, so the word may be rejected.
 #[cold]
 #[inline(never)]
-fn lemire_slow(rng: &mut ChaCha8Rng, n: u32, mut m: u64) -> usize {
+fn lemire_slow(n: u32, m: u64) -> Option<usize> {
     let threshold = n.wrapping_neg() % n;
-    while (m as u32) < threshold {
-        m = rng.next_u32() as u64 * n as u64;
+    ((m as u32) >= threshold).then_some((m >> 32) as usize)
+}
+
+/// A pick of a planning batch whose word [`lemire`] rejected, redrawn after the batch's words. No
+/// model entry equals it: an entry's bits 32..36 are a reward code, below 12.
+const REJECTED: u64 = u64::MAX;
+
+/// Fills `picked` with `entry(i)` for an index `i` drawn from `0..n` by [`lemire`] per word of
+/// `rng`, in order: the words are read in the RNG's buffer ([`ChaCha8Rng::with_words`]), not
+/// copied out. A rejected word is redrawn from the words after the batch's, as drawing the batch's
+/// words first and then each pick in turn does; that is done once the batch's words are all read.
+///
+/// `entry` is only called with `i < n`: [`lemire`]'s index is the high half of `w * n`, a `u32`
+/// times `n` (callers may rely on this to skip bounds checks).
+#[inline(always)]
+fn draw_batch(n: u32, picked: &mut [u64], rng: &mut ChaCha8Rng, mut entry: impl FnMut(usize) -> u64) {
+    let mut done = 0;
+    let mut rejected = false;
+    rng.with_words(picked.len(), |words| {
+        for (&w, p) in words.iter().zip(&mut picked[done..]) {
+            *p = match lemire(n, w) {
+                Some(i) => entry(i),
+                None => {
+                    rejected = true;
+                    REJECTED
+                }
+            };
+        }
+        done += words.len();
+    });
+    if rejected {
+        redraw_rejected(n, picked, rng, entry);
     }
-    (m >> 32) as usize
+}
+
+/// [`draw_batch`]'s redraws: the picks of `picked` marked [`REJECTED`], in order, each from the
+/// next words of `rng` until one is accepted.
+#[cold]
+#[inline(never)]
+fn redraw_rejected(n: u32, picked: &mut [u64], rng: &mut ChaCha8Rng, mut entry: impl FnMut(usize) -> u64) {
+    for p in picked.iter_mut().filter(|p| **p == REJECTED) {
+        let i = loop {
+            if let Some(i) = lemire(n, rng.next_u32()) {
+                break i;
+            }
+        };
+        *p = entry(i);
+    }
 }
 
 /// The Q-table (flat, `s * 26 + a`) and each row's maximum, kept exact so `max_a Q(s', a)` and
@@ -361,35 +322,45 @@ impl QTable {
         }
     }
 
-    /// One planning batch: for each word of `words` in order, a pair drawn uniformly from
-    /// `model` (by [`lemire`]), then the simulated updates of those pairs in the same order.
+    /// One planning batch of `picked.len()` simulated updates: for each of as many words of
+    /// `rng`, in order, a pair drawn uniformly from `model` ([`draw_batch`]), then the updates
+    /// of those pairs in the same order.
     ///
-    /// The pairs' model entries are gathered into `picked` (as long as `words`) before any
-    /// update, and each pair's Q entry is prefetched as soon as its address is known: the
-    /// random reads of the model and the Q-table then overlap instead of lying on each update's
-    /// dependency chain. The model does not change during a batch and the updates do not touch
-    /// the RNG, so this draws and updates exactly what drawing one pair per update would.
+    /// The pairs' model entries are gathered into `picked` before any update, and each pair's Q
+    /// entry is prefetched as soon as its address is known: the random reads of the model and
+    /// the Q-table then overlap instead of lying on each update's dependency chain. The model
+    /// does not change during a batch and the updates do not touch the RNG, so this draws and
+    /// updates exactly what drawing one pair per update would.
     ///
-    /// Kept out of line: in a small function the constants and table bases stay in registers.
+    /// Kept out of line, and the updates in a function of their own: in a small function the
+    /// constants and table bases stay in registers (with the drawing's state live as well, the
+    /// update loop reloaded three of them from the stack each iteration).
     #[inline(never)]
-    #[allow(clippy::too_many_arguments)] // The hot loop's inputs, passed as they are.
     fn plan_batch(
         &mut self,
         env: &Env,
         model: &[u64],
-        words: &[u32],
         picked: &mut [u64],
         rng: &mut ChaCha8Rng,
         alpha: f64,
         gamma: f64,
     ) {
-        let n = model.len() as u32;
-        for (&w, p) in words.iter().zip(picked.iter_mut()) {
-            let m = model[lemire(rng, n, w)];
-            prefetch(self.q.as_ptr().wrapping_add(m as u32 as usize));
-            *p = m;
-        }
-        for &m in picked.iter() {
+        let q = self.q.as_ptr();
+        draw_batch(model.len() as u32, picked, rng, |i| {
+            debug_assert!(i < model.len());
+            // SAFETY: `draw_batch` passes indices below its `n`, here `model.len()`, which fits
+            // in a `u32` (at most `MAX_STATES * 26 < 2^32` pairs), so the cast kept it whole.
+            let m = unsafe { *model.get_unchecked(i) };
+            prefetch(q.wrapping_add(m as u32 as usize));
+            m
+        });
+        self.update_batch(env, picked, alpha, gamma);
+    }
+
+    /// [`QTable::update_with`] on each model entry of `picked`, in order.
+    #[inline(never)]
+    fn update_batch(&mut self, env: &Env, picked: &[u64], alpha: f64, gamma: f64) {
+        for &m in picked {
             self.update_with(env, m as u32 as usize, (m >> 32) as u32, alpha, gamma);
         }
     }
@@ -541,8 +512,7 @@ pub fn train_until(
     // Each entry holds the pair and its environment entry (`sa | packed << 32`), so a simulated
     // update makes one random memory access fewer.
     let mut model: Vec<u64> = Vec::with_capacity(n * NA);
-    let mut draws = vec![0u32; params.planning_steps.min(BATCH)];
-    let mut picked = vec![0u64; draws.len()];
+    let mut picked = vec![0u64; params.planning_steps.min(BATCH)];
     let mut stamp = vec![0u32; n];
     let mut stamp_id = 0u32;
     // (Capped so an absurd episode count cannot abort on allocation before the first episode.)
@@ -577,10 +547,7 @@ pub fn train_until(
             while left > 0 {
                 let len = left.min(BATCH);
                 left -= len;
-                let batch = &mut draws[..len];
-                // The whole batch's words in one call: cheaper per word than word by word.
-                rng.fill_words(batch);
-                qt.plan_batch(&env, &model, batch, &mut picked[..len], &mut rng, alpha, gamma);
+                qt.plan_batch(&env, &model, &mut picked[..len], &mut rng, alpha, gamma);
             }
             steps += 1;
             s = env.next(sa);
@@ -642,40 +609,87 @@ pub fn train_until(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::SeedableRng;
 
-    /// The training RNG must be `ChaCha8Rng`'s stream draw for draw, whatever the mix of calls
-    /// (batches that straddle a refill, `next_u64` across one, partial byte fills).
+    /// What a batch of `len` picks from `0..n` was before the words were read in place: the
+    /// batch's words copied out first (`Rng::fill`), then each pick in turn with an immediate
+    /// redraw (`rand_chacha`'s generator, word by word) while Lemire's method rejects.
+    fn reference_batch(n: u32, len: usize, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<u64> {
+        let mut words = vec![0u32; len];
+        rng.fill(&mut words[..]);
+        let threshold = n.wrapping_neg() % n;
+        words
+            .iter()
+            .map(|&w| {
+                let mut m = u64::from(w) * u64::from(n);
+                while (m as u32) < threshold {
+                    m = u64::from(rng.next_u32()) * u64::from(n);
+                }
+                m >> 32
+            })
+            .collect()
+    }
+
+    /// Batches drawn in place, rejections deferred to after the batch, against the reference, on
+    /// model sizes that reject often (`2^31 + 1`: half the words; `3 * 2^30`: a quarter), rarely
+    /// and never (powers of two), with batches that straddle refills; and the stream after them.
     #[test]
-    fn rng_is_the_chacha8rng_stream() {
-        for seed in [0u64, 1, 2, 42, u64::MAX] {
-            let mut ours = ChaCha8Rng::seed_from_u64(seed);
-            let mut theirs = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-            let mut op = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9);
-            for _ in 0..20_000 {
-                match op.random_range(0..6) {
-                    0 => assert_eq!(ours.next_u32(), theirs.next_u32()),
-                    1 => assert_eq!(ours.next_u64(), theirs.next_u64()),
-                    2 => {
-                        let n = op.random_range(0..300);
-                        let (mut a, mut b) = (vec![0u32; n], vec![0u32; n]);
-                        ours.fill_words(&mut a);
-                        theirs.fill(&mut b[..]);
-                        assert_eq!(a, b);
-                    }
-                    3 => {
-                        let n = op.random_range(0..70);
-                        let (mut a, mut b) = (vec![0u8; n], vec![0u8; n]);
-                        ours.fill_bytes(&mut a);
-                        theirs.fill_bytes(&mut b);
-                        assert_eq!(a, b);
-                    }
-                    4 => assert_eq!(ours.random::<f64>().to_bits(), theirs.random::<f64>().to_bits()),
-                    _ => {
-                        let n = op.random_range(1..=40usize);
-                        assert_eq!(ours.random_range(0..n), theirs.random_range(0..n));
-                    }
+    fn batch_draws_are_the_sequential_draws() {
+        for n in [1u32, 3, 26, 26 * 1331, 1 << 20, 3 << 30, (1 << 31) + 1, u32::MAX] {
+            for seed in [0u64, 9] {
+                let mut ours = ChaCha8Rng::seed_from_u64(seed);
+                let mut theirs = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+                for len in [80usize, 1, 127, 256, 80, 80, 200, 3, 256, 129] {
+                    let mut picked = vec![0u64; len];
+                    draw_batch(n, &mut picked, &mut ours, |i| i as u64);
+                    assert_eq!(picked, reference_batch(n, len, &mut theirs), "n {n}, seed {seed}, len {len}");
+                    assert_eq!(ours.next_u32(), theirs.next_u32());
                 }
             }
         }
     }
+
+    /// FNV-1a of the outcome's `Debug` text: every path state, every episode's statistics and
+    /// the length's digits (a stable hash, unlike `DefaultHasher`).
+    fn fingerprint(out: &DynaQOutcome) -> u64 {
+        format!("{out:?}").bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3))
+    }
+
+    /// Training outcomes, pinned: a faster RNG or planning loop must not change a single draw.
+    /// (Recorded before the RNG had SIMD kernels of its own and batches read its buffer in place;
+    /// runs with one batch per step, none, and two, both rewards, early stopping.)
+    #[test]
+    fn training_outcomes_are_pinned() {
+        use crate::lattice::Lattice;
+        let lattice = Lattice::new([-5.0; 3], [5.0; 3], 1.0).expect("a valid lattice");
+        let set2 = [[0., 2., 0.], [0., 2., 2.], [0., 2., 1.], [0., 1., -1.], [0., 2., -1.], [0., 1., 1.], [0., 1., 2.]];
+        let blocked = lattice.mask_of_points(&set2);
+        let p = Phase1Problem {
+            lattice: &lattice,
+            blocked: &blocked,
+            start: lattice.index_of([0., 3., -2.]).expect("in the box"),
+            goal: lattice.index_of([0., -2., 4.]).expect("in the box"),
+        };
+        let base = DynaQParams { episodes: 1500, ..DynaQParams::default() };
+        let runs = [
+            DynaQParams { seed: 1, ..base },
+            DynaQParams { seed: 2, ..base },
+            DynaQParams { seed: 3, planning_steps: 0, episodes: 3000, ..base },
+            DynaQParams { seed: 4, planning_steps: 300, episodes: 400, ..base },
+            DynaQParams { seed: 5, reward: Reward::Length, gamma: 0.95, planning_steps: 37, ..base },
+            DynaQParams { seed: 6, early_stop: true, episodes: 10_000, ..base },
+        ];
+        let got: Vec<u64> = runs.iter().map(|r| train(&p, r, None).map_or(0, |o| fingerprint(&o))).collect();
+        assert_eq!(got, PINNED);
+    }
+
+    /// [`fingerprint`]s of the runs of [`training_outcomes_are_pinned`].
+    const PINNED: [u64; 6] = [
+        9242177875391385650,
+        7093649805157849659,
+        16655072991210987272,
+        2828488562651153132,
+        8522943027880886378,
+        1694116445421375026,
+    ];
 }
