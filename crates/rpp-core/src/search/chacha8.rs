@@ -35,7 +35,7 @@ enum Kernel {
     #[cfg(target_arch = "x86_64")]
     Avx2,
     /// [`avx512::blocks16`].
-    #[cfg(all(target_arch = "x86_64", rpp_avx512))]
+    #[cfg(target_arch = "x86_64")]
     Avx512,
 }
 
@@ -44,7 +44,6 @@ impl Kernel {
     fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
-            #[cfg(rpp_avx512)]
             if std::arch::is_x86_feature_detected!("avx512f") {
                 return Kernel::Avx512;
             }
@@ -64,7 +63,6 @@ impl Kernel {
             if std::arch::is_x86_feature_detected!("avx2") {
                 k.push(Kernel::Avx2);
             }
-            #[cfg(rpp_avx512)]
             if std::arch::is_x86_feature_detected!("avx512f") {
                 k.push(Kernel::Avx512);
             }
@@ -149,7 +147,7 @@ impl ChaCha8Rng {
                     avx2::blocks8(&self.key, later, second);
                 }
             }
-            #[cfg(all(target_arch = "x86_64", rpp_avx512))]
+            #[cfg(target_arch = "x86_64")]
             Kernel::Avx512 => {
                 // SAFETY: `Kernel::Avx512` is only chosen where the CPU has AVX-512F
                 // (`Kernel::detect`, `Kernel::available`).
@@ -398,10 +396,8 @@ mod avx2 {
 
 /// The AVX-512 kernel: ChaCha with 8 rounds on 16 consecutive blocks, one per lane.
 ///
-/// Built only by compilers that have its intrinsics (`rpp_avx512`, set by the build script):
-/// clippy judges them by the crate's older minimum version, hence the `allow`.
-#[cfg(all(target_arch = "x86_64", rpp_avx512))]
-#[allow(clippy::incompatible_msrv)]
+/// (Its intrinsics and target feature are stable since Rust 1.89, the crate's minimum.)
+#[cfg(target_arch = "x86_64")]
 mod avx512 {
     use super::{counter_lanes, BLOCK_WORDS, SIGMA, WORDS};
     use std::arch::x86_64::*;

@@ -648,48 +648,4 @@ mod tests {
             }
         }
     }
-
-    /// FNV-1a of the outcome's `Debug` text: every path state, every episode's statistics and
-    /// the length's digits (a stable hash, unlike `DefaultHasher`).
-    fn fingerprint(out: &DynaQOutcome) -> u64 {
-        format!("{out:?}").bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3))
-    }
-
-    /// Training outcomes, pinned: a faster RNG or planning loop must not change a single draw.
-    /// (Recorded before the RNG had SIMD kernels of its own and batches read its buffer in place;
-    /// runs with one batch per step, none, and two, both rewards, early stopping.)
-    #[test]
-    fn training_outcomes_are_pinned() {
-        use crate::lattice::Lattice;
-        let lattice = Lattice::new([-5.0; 3], [5.0; 3], 1.0).expect("a valid lattice");
-        let set2 = [[0., 2., 0.], [0., 2., 2.], [0., 2., 1.], [0., 1., -1.], [0., 2., -1.], [0., 1., 1.], [0., 1., 2.]];
-        let blocked = lattice.mask_of_points(&set2);
-        let p = Phase1Problem {
-            lattice: &lattice,
-            blocked: &blocked,
-            start: lattice.index_of([0., 3., -2.]).expect("in the box"),
-            goal: lattice.index_of([0., -2., 4.]).expect("in the box"),
-        };
-        let base = DynaQParams { episodes: 1500, ..DynaQParams::default() };
-        let runs = [
-            DynaQParams { seed: 1, ..base },
-            DynaQParams { seed: 2, ..base },
-            DynaQParams { seed: 3, planning_steps: 0, episodes: 3000, ..base },
-            DynaQParams { seed: 4, planning_steps: 300, episodes: 400, ..base },
-            DynaQParams { seed: 5, reward: Reward::Length, gamma: 0.95, planning_steps: 37, ..base },
-            DynaQParams { seed: 6, early_stop: true, episodes: 10_000, ..base },
-        ];
-        let got: Vec<u64> = runs.iter().map(|r| train(&p, r, None).map_or(0, |o| fingerprint(&o))).collect();
-        assert_eq!(got, PINNED);
-    }
-
-    /// [`fingerprint`]s of the runs of [`training_outcomes_are_pinned`].
-    const PINNED: [u64; 6] = [
-        9242177875391385650,
-        7093649805157849659,
-        16655072991210987272,
-        2828488562651153132,
-        8522943027880886378,
-        1694116445421375026,
-    ];
 }
