@@ -188,19 +188,6 @@ impl Env {
 /// Planning draws are made in batches of at most this many words.
 const BATCH: usize = 256;
 
-/// A hint to bring the cache line of `p` into L1; it never faults and changes no result.
-#[inline(always)]
-fn prefetch(p: *const f64) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch is a hint: it does not access memory architecturally, so any address,
-    // even one outside every allocation, is allowed.
-    unsafe {
-        core::arch::x86_64::_mm_prefetch::<{ core::arch::x86_64::_MM_HINT_T0 }>(p as *const i8);
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = p;
-}
-
 /// Lemire's multiply-and-reject for a draw from `0..n` (`0 < n`): the index for the word `w`,
 /// exact (no modulo bias), or `None` when the word is rejected (probability below `n / 2^32`)
 /// and the next word of the stream must be tried instead.
@@ -326,11 +313,12 @@ impl QTable {
     /// `rng`, in order, a pair drawn uniformly from `model` ([`draw_batch`]), then the updates
     /// of those pairs in the same order.
     ///
-    /// The pairs' model entries are gathered into `picked` before any update, and each pair's Q
-    /// entry is prefetched as soon as its address is known: the random reads of the model and
-    /// the Q-table then overlap instead of lying on each update's dependency chain. The model
+    /// The pairs' model entries are gathered into `picked` before any update: the random reads
+    /// of the model then overlap instead of lying on each update's dependency chain. The model
     /// does not change during a batch and the updates do not touch the RNG, so this draws and
-    /// updates exactly what drawing one pair per update would.
+    /// updates exactly what drawing one pair per update would. (Each pair's Q entry was also
+    /// prefetched here; with the words read in place that made a run ~10 % slower: 40.1–41.7 →
+    /// 35.9–36.4 ms without it, medians of 15 runs, four alternations. The tables fit in L2.)
     ///
     /// Kept out of line, and the updates in a function of their own: in a small function the
     /// constants and table bases stay in registers (with the drawing's state live as well, the
@@ -345,14 +333,11 @@ impl QTable {
         alpha: f64,
         gamma: f64,
     ) {
-        let q = self.q.as_ptr();
         draw_batch(model.len() as u32, picked, rng, |i| {
             debug_assert!(i < model.len());
             // SAFETY: `draw_batch` passes indices below its `n`, here `model.len()`, which fits
             // in a `u32` (at most `MAX_STATES * 26 < 2^32` pairs), so the cast kept it whole.
-            let m = unsafe { *model.get_unchecked(i) };
-            prefetch(q.wrapping_add(m as u32 as usize));
-            m
+            unsafe { *model.get_unchecked(i) }
         });
         self.update_batch(env, picked, alpha, gamma);
     }
