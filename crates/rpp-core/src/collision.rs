@@ -848,6 +848,38 @@ const PAPER_SEGMENTS: [SegmentDef; 5] = [
 /// Most arm segments of a model (`full`).
 const MAX_ARM_SEGMENTS: usize = 7;
 
+/// The cull of one arm capsule against the box around every obstacle, lane by lane (the `x, y,
+/// z` of one configuration, or one coordinate of four): the capsule from `a` to `e` lengthened by
+/// the safety factor `k`, `d = (e - a) k`, `b = a + d`, box `[min(a, b) - r, max(a, b) + r]`, as
+/// `hot_segment` builds it. Returns the lanes where that box lies beyond `[wlo, whi]`, and those
+/// where `a` and `d` are finite (the cull is only valid for finite capsules: a NaN capsule touches
+/// everything).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn capsule_off_box(
+    a: std::arch::x86_64::__m256d,
+    e: std::arch::x86_64::__m256d,
+    k: std::arch::x86_64::__m256d,
+    r: std::arch::x86_64::__m256d,
+    wlo: std::arch::x86_64::__m256d,
+    whi: std::arch::x86_64::__m256d,
+) -> (std::arch::x86_64::__m256d, std::arch::x86_64::__m256d) {
+    use std::arch::x86_64::*;
+    let d = _mm256_mul_pd(_mm256_sub_pd(e, a), k);
+    let b = _mm256_add_pd(a, d);
+    let lo = _mm256_sub_pd(_mm256_min_pd(a, b), r);
+    let hi = _mm256_add_pd(_mm256_max_pd(a, b), r);
+    let off = _mm256_or_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(lo, whi), _mm256_cmp_pd::<_CMP_LT_OQ>(hi, wlo));
+    let (inf, abs_mask) = (_mm256_set1_pd(f64::INFINITY), _mm256_set1_pd(-0.0));
+    let fa = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, a), inf);
+    let fd = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, d), inf);
+    (off, _mm256_and_pd(fa, fd))
+}
+
 /// Most capsules an envelope holds: arm segments, the O6 -> TCP capsule and the tool capsules
 /// (SPEC §8.4).
 pub const MAX_SEGMENTS: usize = MAX_ARM_SEGMENTS + 1 + crate::robot::MAX_TOOL_CAPSULES;
@@ -1379,8 +1411,6 @@ impl CollisionChecker {
         // Per arm capsule, the lanes (bits 0..4) whose capsule the cull does not clear.
         let mut uncleared = [0u8; MAX_ARM_SEGMENTS];
         let k = _mm256_set1_pd(self.safety_factor);
-        let inf = _mm256_set1_pd(f64::INFINITY);
-        let abs_mask = _mm256_set1_pd(-0.0);
         let wlo: [__m256d; 3] = std::array::from_fn(|c| _mm256_set1_pd(w.all_lo[c]));
         let whi: [__m256d; 3] = std::array::from_fn(|c| _mm256_set1_pd(w.all_hi[c]));
         for (i, out) in uncleared.iter_mut().enumerate().take(self.n_arm) {
@@ -1390,17 +1420,9 @@ impl CollisionChecker {
             let mut apart = _mm256_setzero_pd();
             let mut finite = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
             for c in 0..3 {
-                let a = pa[c];
-                let d = _mm256_mul_pd(_mm256_sub_pd(pe[c], a), k);
-                let b = _mm256_add_pd(a, d);
-                let lo = _mm256_sub_pd(_mm256_min_pd(a, b), r);
-                let hi = _mm256_add_pd(_mm256_max_pd(a, b), r);
-                let off =
-                    _mm256_or_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(lo, whi[c]), _mm256_cmp_pd::<_CMP_LT_OQ>(hi, wlo[c]));
+                let (off, fin) = capsule_off_box(pa[c], pe[c], k, r, wlo[c], whi[c]);
                 apart = _mm256_or_pd(apart, off);
-                let fa = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, a), inf);
-                let fd = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, d), inf);
-                finite = _mm256_and_pd(finite, _mm256_and_pd(fa, fd));
+                finite = _mm256_and_pd(finite, fin);
             }
             *out = (!_mm256_movemask_pd(_mm256_and_pd(apart, finite)) & 0b1111) as u8;
         }
@@ -1499,23 +1521,12 @@ impl CollisionChecker {
         let wlo = _mm256_set_pd(0.0, w.all_lo[2], w.all_lo[1], w.all_lo[0]);
         let whi = _mm256_set_pd(0.0, w.all_hi[2], w.all_hi[1], w.all_hi[0]);
         let k = _mm256_set1_pd(self.safety_factor);
-        let inf = _mm256_set1_pd(f64::INFINITY);
-        let abs_mask = _mm256_set1_pd(-0.0);
         for i in 0..self.n_arm {
             let def = self.segments[i];
             let r = _mm256_set1_pd(self.segment_radius[i]);
-            let a = load(&chain.pts[def.start as usize]);
-            // d = (end - a) * k, b = a + d, box = [min(a, b) - r, max(a, b) + r]: as `hot_segment`.
-            let d = _mm256_mul_pd(_mm256_sub_pd(load(&chain.pts[def.end as usize]), a), k);
-            let b = _mm256_add_pd(a, d);
-            let lo = _mm256_sub_pd(_mm256_min_pd(a, b), r);
-            let hi = _mm256_add_pd(_mm256_max_pd(a, b), r);
-            let apart = _mm256_or_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(lo, whi), _mm256_cmp_pd::<_CMP_LT_OQ>(hi, wlo));
-            // |a|, |d| < inf in x, y, z (false for NaN): the culls above are only valid for finite
-            // capsules (a NaN capsule touches everything).
-            let fa = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, a), inf);
-            let fd = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(abs_mask, d), inf);
-            let finite = _mm256_movemask_pd(_mm256_and_pd(fa, fd)) & 0b111 == 0b111;
+            let (a, e) = (load(&chain.pts[def.start as usize]), load(&chain.pts[def.end as usize]));
+            let (apart, finite) = capsule_off_box(a, e, k, r, wlo, whi);
+            let finite = _mm256_movemask_pd(finite) & 0b111 == 0b111;
             if finite && _mm256_movemask_pd(apart) & 0b111 != 0 {
                 continue;
             }

@@ -639,8 +639,8 @@ mod tests {
     }
 
     #[test]
-    fn tracker_poses_are_interpolate_pose_bit_for_bit() {
-        // The tracker computes the relative rotation once; its samples must be the very poses
+    fn line_poses_are_interpolate_pose_bit_for_bit() {
+        // A `Line` computes the relative rotation once; its poses must be the very poses
         // `interpolate_pose` gives, including at a half turn and without rotation.
         let a = pose_from_xyz_rpy([1.0, 2.0, 3.0], [0.1, 0.2, 0.3]);
         let ends = [
@@ -649,10 +649,10 @@ mod tests {
             Translation3::new(0.0, 0.5, 0.0) * a,
         ];
         for b in &ends {
-            let tracker = Line { from: &a, to: b, rotation: relative_rotation(&a.rotation, &b.rotation) };
+            let line = Line { from: &a, to: b, rotation: relative_rotation(&a.rotation, &b.rotation) };
             for k in 0..64 {
                 let s = k as f64 / 64.0 + 1e-3 * (k % 3) as f64;
-                let (x, y) = (tracker.pose(s), interpolate_pose(&a, b, s));
+                let (x, y) = (line.pose(s), interpolate_pose(&a, b, s));
                 assert_eq!(x.translation, y.translation);
                 assert_eq!(x.rotation.coords, y.rotation.coords, "s = {s}");
             }

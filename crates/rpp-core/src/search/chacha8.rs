@@ -250,8 +250,8 @@ fn counter_lanes<const N: usize>(counter: u64) -> ([i32; N], [i32; N]) {
 
 /// The AVX2 kernel: ChaCha with 8 rounds on 8 consecutive blocks, one per lane.
 ///
-/// Its functions are `unsafe` only because they need AVX2, which the caller must make sure the
-/// CPU has (safe `#[target_feature]` functions need a newer compiler than the crate's minimum).
+/// Its functions are `unsafe` because they need AVX2, which the caller must make sure the CPU has
+/// (the crate's other AVX2 code is written the same way).
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{counter_lanes, BLOCK_WORDS, SIGMA};

@@ -213,11 +213,7 @@ pub(crate) mod simd {
         #[inline]
         #[target_feature(enable = "avx2")]
         pub(crate) unsafe fn point(&self, k: usize, i: usize) -> Vector3<f64> {
-            let mut o = [[0.0; 4]; 3];
-            for (c, v) in o.iter_mut().zip(&self.pts[k]) {
-                _mm256_storeu_pd(c.as_mut_ptr(), *v);
-            }
-            Vector3::new(o[0][i], o[1][i], o[2][i])
+            lane_of(&self.pts[k], i)
         }
 
         /// The chain of lane `i` (0..4).
@@ -227,20 +223,33 @@ pub(crate) mod simd {
         #[inline]
         #[target_feature(enable = "avx2")]
         pub(crate) unsafe fn lane(&self, i: usize) -> Chain {
-            let get = |v: &V3x4| {
-                let mut o = [[0.0; 4]; 3];
-                for c in 0..3 {
-                    _mm256_storeu_pd(o[c].as_mut_ptr(), v[c]);
-                }
-                Vector3::new(o[0][i], o[1][i], o[2][i])
+            // Written out: a closure would not carry this function's target feature.
+            let mut chain = Chain {
+                pts: [Vector3::zeros(); 8],
+                z: [Vector3::zeros(); 6],
+                x6: Vector3::zeros(),
+                y6: Vector3::zeros(),
             };
-            Chain {
-                pts: std::array::from_fn(|k| get(&self.pts[k])),
-                z: std::array::from_fn(|k| get(&self.z[k])),
-                x6: get(&self.x6),
-                y6: get(&self.y6),
+            for (o, v) in chain.pts.iter_mut().zip(&self.pts) {
+                *o = lane_of(v, i);
             }
+            for (o, v) in chain.z.iter_mut().zip(&self.z) {
+                *o = lane_of(v, i);
+            }
+            (chain.x6, chain.y6) = (lane_of(&self.x6, i), lane_of(&self.y6, i));
+            chain
         }
+    }
+
+    /// Lane `i` (0..4) of a coordinate-major vector.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn lane_of(v: &V3x4, i: usize) -> Vector3<f64> {
+        let mut o = [[0.0; 4]; 3];
+        for (c, r) in o.iter_mut().zip(v) {
+            _mm256_storeu_pd(c.as_mut_ptr(), *r);
+        }
+        Vector3::new(o[0][i], o[1][i], o[2][i])
     }
 
     /// [`chain`] of four configurations, one per lane: the same operations on every coordinate in
@@ -290,7 +299,8 @@ pub(crate) mod simd {
         Chain4 { pts, z: zs, x6, y6 }
     }
 
-    /// [`step`] on four configurations (coordinate-major lanes; `sc` is `(sin, cos)` per lane).
+    /// [`step`] on four configurations (coordinate-major lanes; `sc` is `(sin, cos)` per lane):
+    /// [`link_lanes`] on each coordinate, the coordinates being independent.
     #[inline]
     #[target_feature(enable = "avx2")]
     unsafe fn step4(
@@ -301,17 +311,10 @@ pub(crate) mod simd {
         y: &mut V3x4,
         z: &mut V3x4,
     ) -> (V3x4, V3x4) {
-        let (a, d, ca, sa) = (k(l.a), k(l.d), k(l.ca), k(l.sa));
-        let m: V3x4 = std::array::from_fn(|c| add(p[c], mul(x[c], a)));
-        let u: V3x4 = std::array::from_fn(|c| add(mul(y[c], ca), mul(z[c], sa)));
-        let z_next: V3x4 = std::array::from_fn(|c| sub(mul(z[c], ca), mul(y[c], sa)));
-        *p = std::array::from_fn(|c| add(m[c], mul(z_next[c], d)));
-        if let Some((s, cs)) = sc {
-            let x_next: V3x4 = std::array::from_fn(|c| add(mul(x[c], cs), mul(u[c], s)));
-            *y = std::array::from_fn(|c| sub(mul(u[c], cs), mul(x[c], s)));
-            *x = x_next;
+        let (mut m, mut u) = ([_mm256_setzero_pd(); 3], [_mm256_setzero_pd(); 3]);
+        for c in 0..3 {
+            (m[c], u[c]) = link_lanes(l, sc, &mut p[c], &mut x[c], &mut y[c], &mut z[c]);
         }
-        *z = z_next;
         (m, u)
     }
 
@@ -347,12 +350,33 @@ pub(crate) mod simd {
         chain
     }
 
-    /// `super::link_step` on lanes.
+    /// `super::link_step` on `x, y, z` lanes (the angle's sine and cosine broadcast).
     #[inline]
     #[target_feature(enable = "avx2")]
     unsafe fn step(
         l: &LinkConst,
         sc: Option<(f64, f64)>,
+        p: &mut __m256d,
+        x: &mut __m256d,
+        y: &mut __m256d,
+        z: &mut __m256d,
+    ) -> (__m256d, __m256d) {
+        // A match, not `Option::map`: a closure would not carry this function's target feature.
+        #[allow(clippy::manual_map)]
+        let sc = match sc {
+            Some((s, c)) => Some((k(s), k(c))),
+            None => None,
+        };
+        link_lanes(l, sc, p, x, y, z)
+    }
+
+    /// `super::link_step`'s formula lane by lane, whatever the lanes hold (the coordinates of one
+    /// configuration, or one coordinate of four), with the angle's `(sin, cos)` per lane.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn link_lanes(
+        l: &LinkConst,
+        sc: Option<(__m256d, __m256d)>,
         p: &mut __m256d,
         x: &mut __m256d,
         y: &mut __m256d,
@@ -364,7 +388,6 @@ pub(crate) mod simd {
         let z_next = sub(mul(*z, ca), mul(*y, sa));
         *p = add(m, mul(z_next, k(l.d)));
         if let Some((s, c)) = sc {
-            let (s, c) = (k(s), k(c));
             let x_next = add(mul(*x, c), mul(u, s));
             *y = sub(mul(u, c), mul(*x, s));
             *x = x_next;
