@@ -82,11 +82,75 @@ pub(crate) struct Plane<'a> {
     steps: usize,
     /// The last `(segment, s, f', f'')` evaluated (see [`Plane::derivs`]).
     memo: Cell<Option<(usize, f64, Q, Q, Q)>>,
+    /// Whether [`Plane::solve`] integrates the backward curves up front and replays them
+    /// ([`Trail`]); off only in the tests that compare against the plain integration.
+    replay: bool,
+    /// Backward steps replayed from a trail instead of computed (what the tests check happens).
+    replayed: usize,
+}
+
+/// The backward steps of one curve, each with the inputs it was computed from.
+///
+/// Before [`Plane::solve`] integrates the backward curve from a switching point, it tests whether
+/// the next switching point's curve undercuts it: it integrates that curve down to the current
+/// point ([`Plane::reach_back`], §V). Which pairs it tests depends on where the forward curves hit
+/// the limit curve, but each test is a function of the pair alone (the curve's start and
+/// [`Plane::back_step`] are functions of their inputs), so `solve` integrates the curve of every
+/// consecutive pair up front, in parallel and alongside its first forward curve: nearly every
+/// pair is tested on the paper scenes (exp1: 6,278 steps for all of them against 5,461 tested).
+/// And the backward curve `solve` integrates from a switching point is the one tested from it,
+/// step for step until it meets the profile, so [`Plane::backward`] takes those steps instead of
+/// computing them again. A step is only taken when its inputs match bit for bit; the profile is
+/// the plain integration's, bit for bit.
+type Trail = Vec<TrailStep>;
+
+/// One step of a [`Trail`]: `back_step(k, s, v, acc, segment start)` was `st`.
+#[derive(Clone, Copy)]
+struct TrailStep {
+    k: usize,
+    s: u64,
+    v: u64,
+    acc: Option<u64>,
+    st: BackStep,
+}
+
+impl TrailStep {
+    fn is(&self, k: usize, s: f64, v: f64, acc: Option<f64>) -> bool {
+        self.k == k && self.s == s.to_bits() && self.v == v.to_bits() && self.acc == acc.map(f64::to_bits)
+    }
+}
+
+/// Per consecutive pair of switching points, its [`Trail`] and what [`Plane::reach_back`] returned.
+type PairTrails = Vec<(Trail, Option<f64>)>;
+
+/// The curve of each consecutive pair of switching points (the last point's pair is the path's
+/// end): entry `w` comes down from `switches[w + 1]` (or `(L, 0)` with `acc_end`) to
+/// `switches[w].s`, with what [`Plane::reach_back`] returned, and the steps the planes took.
+fn pair_trails(
+    (path, vmax, amax, dt): (&Path, Q, Q, f64),
+    switches: &[Switch],
+    acc_end: f64,
+) -> Result<(PairTrails, usize), String> {
+    let trails = (0..switches.len())
+        .into_par_iter()
+        .map(|w| {
+            let (ns, nv, nacc) = match switches.get(w + 1) {
+                Some(n) => (n.s, n.v, n.acc_before),
+                None => (path.length, 0.0, acc_end),
+            };
+            let mut plane = Plane::new(path, vmax, amax, dt);
+            let mut trail = Vec::new();
+            let reached = plane.reach_back(ns, nv, nacc, switches[w].s, &mut trail)?;
+            Ok((trail, reached, plane.steps))
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    let steps = trails.iter().map(|t| t.2).sum();
+    Ok((trails.into_iter().map(|(t, r, _)| (t, r)).collect(), steps))
 }
 
 impl<'a> Plane<'a> {
     pub fn new(path: &'a Path, vmax: Q, amax: Q, dt: f64) -> Self {
-        Plane { path, vmax, amax, dt, fallbacks: 0, steps: 0, memo: Cell::new(None) }
+        Plane { path, vmax, amax, dt, fallbacks: 0, steps: 0, memo: Cell::new(None), replay: true, replayed: 0 }
     }
 
     fn seg(&self, k: usize) -> &Segment {
@@ -337,6 +401,11 @@ impl<'a> Plane<'a> {
     /// with `s̈_min` until that curve meets the profile; continue forward from the switching point;
     /// at the end integrate backward from `(L, 0)`.
     pub fn solve(mut self) -> Result<Profile, String> {
+        self.integrate()
+    }
+
+    /// [`Plane::solve`] on a borrowed plane (the tests read its counts afterwards).
+    fn integrate(&mut self) -> Result<Profile, String> {
         let switches = self.switching_points();
         let length = self.path.length;
         let last_seg = self.path.segments.len() - 1;
@@ -344,8 +413,25 @@ impl<'a> Plane<'a> {
         let mut prof = vec![Pt { s: 0.0, v: 0.0 }];
         let mut acc = self.acc_bounds(0, 0.0, 0.0).1;
         let mut run_start = 0.0;
+        let (trails, mut fwd) = if self.replay {
+            let spec = (self.path, self.vmax, self.amax, self.dt);
+            let (trails, fwd) =
+                rayon::join(|| pair_trails(spec, &switches, acc_end), || self.forward(&mut prof, acc, run_start));
+            let (trails, steps) = trails?;
+            self.steps += steps;
+            (Some(trails), fwd)
+        } else {
+            (None, self.forward(&mut prof, acc, run_start))
+        };
+        // The steps of the tested curve from switching point `i` (from the end: `switches.len()`).
+        let trail_from = |i: usize| -> &[TrailStep] {
+            match (&trails, i.checked_sub(1)) {
+                (Some(t), Some(w)) => &t[w].0,
+                _ => &[],
+            }
+        };
         loop {
-            match self.forward(&mut prof, acc, run_start)? {
+            match fwd? {
                 Forward::End => break,
                 Forward::Hit(s_hit) => {
                     let from = s_hit.max(run_start + 1e-12 * (1.0 + run_start));
@@ -363,7 +449,11 @@ impl<'a> Plane<'a> {
                             Some(n) => (n.s, n.v, n.acc_before),
                             None => (length, 0.0, acc_end),
                         };
-                        match self.reach_back(ns, nv, nacc, sw.s)? {
+                        let reached = match &trails {
+                            Some(t) => t[i].1,
+                            None => self.reach_back(ns, nv, nacc, sw.s, &mut Vec::new())?,
+                        };
+                        match reached {
                             Some(v) if v < sw.v => match switches.get(i + 1) {
                                 Some(n) => {
                                     i += 1;
@@ -383,16 +473,17 @@ impl<'a> Plane<'a> {
                     while prof.len() > 1 && prof.last().is_some_and(|p| p.s > sw.s) {
                         prof.pop();
                     }
-                    self.backward(&mut prof, sw.s, sw.v, sw.acc_before)?;
+                    self.backward(&mut prof, sw.s, sw.v, sw.acc_before, trail_from(i))?;
                     acc = sw.acc_after;
                     run_start = sw.s;
+                    fwd = self.forward(&mut prof, acc, run_start);
                 }
             }
         }
         while prof.len() > 1 && prof.last().is_some_and(|p| p.s > length) {
             prof.pop();
         }
-        self.backward(&mut prof, length, 0.0, acc_end)?;
+        self.backward(&mut prof, length, 0.0, acc_end, trail_from(switches.len()))?;
         Ok(Profile { knots: prof, fallbacks: self.fallbacks })
     }
 
@@ -516,16 +607,32 @@ impl<'a> Plane<'a> {
 
     /// Integrates backward from `(s_sw, v_sw)` with `s̈_min` (first step `acc`) until the curve
     /// meets `prof` (whose last knot is at or before `s_sw`), and splices it in.
-    fn backward(&mut self, prof: &mut Vec<Pt>, s_sw: f64, v_sw: f64, acc: f64) -> Result<(), String> {
+    /// The steps of `trail` are taken while their inputs are the curve's ([`Trail`]).
+    fn backward(
+        &mut self,
+        prof: &mut Vec<Pt>,
+        s_sw: f64,
+        v_sw: f64,
+        acc: f64,
+        trail: &[TrailStep],
+    ) -> Result<(), String> {
         let mut bw = vec![Pt { s: s_sw, v: v_sw }];
         let mut k = self.path.seg_before(s_sw);
         let (mut s, mut v) = (s_sw, v_sw);
         let mut first = true;
         let mut j = prof.len() - 1; // prof[j].s <= current lower bound of the search
+        let mut taken = trail.iter();
         loop {
             self.count_step()?;
             let seg_start = self.seg(k).s0;
-            let st = self.back_step(k, s, v, if first { Some(acc) } else { None }, seg_start);
+            let acc_now = if first { Some(acc) } else { None };
+            let st = match taken.next() {
+                Some(t) if t.is(k, s, v, acc_now) => {
+                    self.replayed += 1;
+                    t.st
+                }
+                _ => self.back_step(k, s, v, acc_now, seg_start),
+            };
             first = false;
             self.fallbacks += st.coasted as usize + st.clamped as usize;
             let (s0, mut v0, at_start) = (st.s0, st.v0, st.at_floor);
@@ -598,6 +705,7 @@ impl<'a> Plane<'a> {
 }
 
 /// One backward integration step (see [`Plane::back_step`]).
+#[derive(Clone, Copy)]
 struct BackStep {
     /// Where the step ends (`s0 < s`) and the speed there.
     s0: f64,
@@ -663,14 +771,29 @@ impl Plane<'_> {
     /// later one's undercuts: two backward curves are solutions of the same ODE `dṡ/ds =
     /// s̈_min/ṡ` and never cross, so a curve below another at one `s` is below it at every
     /// smaller `s`, and the upper one can never be part of the profile (§V).
-    fn reach_back(&mut self, s_from: f64, v_from: f64, acc: f64, s_to: f64) -> Result<Option<f64>, String> {
+    ///
+    /// Every step that [`Plane::backward`] would take the same goes to `trail`: all but a last
+    /// one cut at `s_to` inside a segment (backward cuts at segment starts only).
+    fn reach_back(
+        &mut self,
+        s_from: f64,
+        v_from: f64,
+        acc: f64,
+        s_to: f64,
+        trail: &mut Trail,
+    ) -> Result<Option<f64>, String> {
         let mut k = self.path.seg_before(s_from);
         let (mut s, mut v) = (s_from, v_from);
         let mut first = true;
         while s > s_to {
             self.count_step()?;
-            let floor = self.seg(k).s0.max(s_to);
-            let st = self.back_step(k, s, v, if first { Some(acc) } else { None }, floor);
+            let seg_start = self.seg(k).s0;
+            let floor = seg_start.max(s_to);
+            let acc_now = if first { Some(acc) } else { None };
+            let st = self.back_step(k, s, v, acc_now, floor);
+            if floor == seg_start || !st.at_floor {
+                trail.push(TrailStep { k, s: s.to_bits(), v: v.to_bits(), acc: acc_now.map(f64::to_bits), st });
+            }
             first = false;
             if st.coasted || st.clamped {
                 return Ok(None);
@@ -700,6 +823,76 @@ fn splice(prof: &mut Vec<Pt>, j: usize, meet: Option<Pt>, bw: &[Pt]) {
     for p in bw.iter().rev() {
         if p.s > after {
             prof.push(*p);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::timing::path::{corner, Corner};
+    use proptest::prelude::*;
+
+    /// The path through `points` (blended within `dev`), or `None` where a corner must stop.
+    fn path_of(points: &[Q], dev: f64) -> Option<Path> {
+        let corners: Vec<Corner> =
+            (1..points.len() - 1).map(|i| corner(&points[i - 1], &points[i], &points[i + 1], dev)).collect();
+        (!corners.iter().any(|c| matches!(c, Corner::Stop))).then(|| Path::new(points, &corners))
+    }
+
+    /// The profile's knots as bits, the fallbacks, and how many backward steps were replayed.
+    fn solve(path: &Path, replay: bool) -> (Vec<(u64, u64)>, usize, usize) {
+        let (vmax, amax) = ([2.0, 2.0, 2.0, 3.0, 3.0, 3.0], [4.0, 4.0, 4.0, 8.0, 8.0, 8.0]);
+        let mut plane = Plane::new(path, vmax, amax, 1e-3);
+        plane.replay = replay;
+        let profile = plane.integrate().expect("solvable");
+        (profile.knots.iter().map(|p| (p.s.to_bits(), p.v.to_bits())).collect(), profile.fallbacks, plane.replayed)
+    }
+
+    /// Where two profiles first differ, for a readable failure (they hold thousands of knots).
+    fn first_difference(a: &[(u64, u64)], b: &[(u64, u64)]) -> Option<usize> {
+        (a != b).then(|| a.iter().zip(b).position(|(x, y)| x != y).unwrap_or(a.len().min(b.len())))
+    }
+
+    /// A dense wavy path: every blend has switching points, most of them tested (and replayed).
+    fn wavy(n: usize, f: f64) -> Vec<Q> {
+        (0..n)
+            .map(|i| {
+                let u = i as f64 / (n - 1) as f64;
+                [1.5 * u, 0.8 * (f * u).sin(), -0.6 * u * u, 0.4 * (5.0 * u).cos(), 0.3 * u, -0.2 * (7.0 * u).sin()]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn replayed_backward_curves_are_the_integrated_ones() {
+        let path = path_of(&wavy(150, 9.0), 1e-4).expect("no stop");
+        let (plain, plain_fallbacks, none) = solve(&path, false);
+        let (replayed, fallbacks, taken) = solve(&path, true);
+        assert_eq!(none, 0);
+        assert!(taken > 100, "only {taken} backward steps replayed");
+        assert_eq!(fallbacks, plain_fallbacks);
+        assert_eq!(first_difference(&replayed, &plain), None, "the profile changed");
+        for threads in [1, 3] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let got = pool.install(|| solve(&path, true)).0;
+            assert_eq!(first_difference(&got, &plain), None, "{threads} threads");
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        #[test]
+        fn replay_changes_no_bit_of_any_profile(
+            pts in proptest::collection::vec(proptest::array::uniform6(-1.5f64..1.5), 3..12),
+            dev in prop_oneof![Just(1e-4), Just(1e-2), Just(0.2)],
+        ) {
+            if let Some(path) = path_of(&pts, dev) {
+                let (plain, plain_fallbacks, _) = solve(&path, false);
+                let (replayed, fallbacks, _) = solve(&path, true);
+                prop_assert_eq!(fallbacks, plain_fallbacks);
+                prop_assert_eq!(first_difference(&replayed, &plain), None);
+            }
         }
     }
 }
