@@ -257,13 +257,14 @@ pub fn time_parameterize(waypoints: &[[f64; 6]], limits: &Limits, options: &Timi
         max_velocity: limits.max_velocity,
         max_acceleration: limits.max_acceleration,
     };
-    let (vr, ar) = timed.measure_ratios();
+    let mut angles = Angles::new(&timed);
+    let (vr, ar) = timed.measure_ratios(Sines::Record(&mut angles));
     let stretch = vr.max(ar.sqrt()).max(1.0);
     if stretch > 1.0 {
         timed.stretch(stretch);
     }
     // Unstretched, a second measurement would repeat the first exactly.
-    let (vr, ar) = if stretch > 1.0 { timed.measure_ratios() } else { (vr, ar) };
+    let (vr, ar) = if stretch > 1.0 { timed.measure_ratios(Sines::Reuse(&angles)) } else { (vr, ar) };
     timed.max_velocity_ratio = vr;
     timed.max_acceleration_ratio = ar;
     timed.time_stretch = stretch;
@@ -394,32 +395,56 @@ impl Timed {
     /// `(max |q̇_j|/vmax_j, max |q̈_j|/amax_j)` at τ = 0, ¼, ½, ¾, 1 of every piece.
     ///
     /// The pieces are measured in parallel: a maximum of non-negative values does not depend on
-    /// the order it is taken in, so the result is the same on any number of threads.
-    fn measure_ratios(&self) -> (f64, f64) {
+    /// the order it is taken in, so the result is the same on any number of threads. `sines` says
+    /// whether the arc points' `sin_cos` are recorded or taken from a recording ([`Angles`]).
+    fn measure_ratios(&self, sines: Sines<'_>) -> (f64, f64) {
         use rayon::prelude::*;
         let max2 = |a: (f64, f64), b: (f64, f64)| (a.0.max(b.0), a.1.max(b.1));
-        self.parts
-            .iter()
-            .map(|part| {
-                // Chunks of pieces, each measured in order with its own last point.
-                let pieces = part.knots.len().saturating_sub(1);
-                (0..pieces.div_ceil(MEASURE_CHUNK))
-                    .into_par_iter()
-                    .map(|c| {
-                        let (mut r, mut last) = ((0.0, 0.0), None);
-                        for i in c * MEASURE_CHUNK..((c + 1) * MEASURE_CHUNK).min(pieces) {
-                            r = self.piece_ratios(part, i, r, &mut last, raise);
-                        }
-                        r
-                    })
-                    .reduce(|| (0.0, 0.0), max2)
-            })
-            .fold((0.0, 0.0), max2)
+        // Chunks of pieces, each measured in order with its own last point.
+        let chunk = |part: &Part, c: usize, mut slots: SlotsMut<'_>| {
+            let pieces = part.knots.len().saturating_sub(1);
+            let (mut r, mut last) = ((0.0, 0.0), None);
+            for (n, i) in (c * MEASURE_CHUNK..((c + 1) * MEASURE_CHUNK).min(pieces)).enumerate() {
+                let slot = match &mut slots {
+                    SlotsMut::Record(s) => Slot::Record(&mut s[n]),
+                    SlotsMut::Reuse(s) => Slot::Reuse(&s[n]),
+                };
+                r = self.piece_ratios(part, i, r, &mut last, raise, slot);
+            }
+            r
+        };
+        match sines {
+            Sines::Record(angles) => self
+                .parts
+                .iter()
+                .zip(angles.parts.iter_mut())
+                .map(|(part, slots)| {
+                    slots
+                        .par_chunks_mut(MEASURE_CHUNK)
+                        .enumerate()
+                        .map(|(c, s)| chunk(part, c, SlotsMut::Record(s)))
+                        .reduce(|| (0.0, 0.0), max2)
+                })
+                .fold((0.0, 0.0), max2),
+            Sines::Reuse(angles) => self
+                .parts
+                .iter()
+                .zip(&angles.parts)
+                .map(|(part, slots)| {
+                    slots
+                        .par_chunks(MEASURE_CHUNK)
+                        .enumerate()
+                        .map(|(c, s)| chunk(part, c, SlotsMut::Reuse(s)))
+                        .reduce(|| (0.0, 0.0), max2)
+                })
+                .fold((0.0, 0.0), max2),
+        }
     }
 
     /// [`Timed::measure_ratios`] over the piece from knot `i` to knot `i + 1` of `part`, raising
     /// the running maxima `(vr, ar)` by `raise(r, x, m) = max(r, x / m)`. `last` carries the
-    /// derivatives of the previous piece's last point from one piece to the next ([`LastDerivs`]).
+    /// derivatives of the previous piece's last point from one piece to the next ([`LastDerivs`]);
+    /// `slot` records or supplies the `sin_cos` of the points at τ = ¼, ½, ¾, 1 ([`Angles`]).
     #[inline(always)]
     fn piece_ratios(
         &self,
@@ -428,6 +453,7 @@ impl Timed {
         (mut vr, mut ar): (f64, f64),
         last: &mut LastDerivs,
         raise: impl Fn(f64, f64, f64) -> f64,
+        mut slot: Slot<'_>,
     ) -> (f64, f64) {
         let (k, next) = (part.knots[i], part.knots[i + 1]);
         let seg = &part.path.segments[k.seg];
@@ -442,7 +468,7 @@ impl Timed {
             }
             return (vr, ar);
         }
-        for f in [0.0, 0.25, 0.5, 0.75, 1.0] {
+        for (n, f) in [0.0, 0.25, 0.5, 0.75, 1.0].into_iter().enumerate() {
             let tau = f * h;
             let s = (k.s + k.v * tau + 0.5 * k.acc * tau * tau).clamp(k.s, next.s);
             let v = (k.v + k.acc * tau).max(0.0);
@@ -450,7 +476,20 @@ impl Timed {
             let reuse = f == 0.0 && matches!(last, Some((sk, sb, ..)) if *sk == k.seg && *sb == s.to_bits());
             let (d1, d2) = match last {
                 Some((_, _, d1, d2)) if reuse => (*d1, *d2),
-                _ => seg.derivs(s),
+                _ if n == 0 => seg.derivs(s),
+                _ => {
+                    let angle = seg.arc_angle(s);
+                    let sc = match &mut slot {
+                        Slot::Reuse(got) if got[n - 1].0 == angle.to_bits() => (got[n - 1].1, got[n - 1].2),
+                        Slot::Reuse(_) => angle.sin_cos(),
+                        Slot::Record(put) => {
+                            let sc = angle.sin_cos();
+                            put[n - 1] = (angle.to_bits(), sc.0, sc.1);
+                            sc
+                        }
+                    };
+                    seg.arc_derivs(sc)
+                }
             };
             if f == 1.0 {
                 *last = Some((k.seg, s.to_bits(), d1, d2));
@@ -462,6 +501,45 @@ impl Timed {
         }
         (vr, ar)
     }
+}
+
+/// The `sin_cos` of the arc points of the first measurement, four per piece (τ = ¼, ½, ¾, 1),
+/// each with its angle's bits. The stretch that follows the first measurement scales `ṡ`, `s̈`
+/// and `t`, so the second measurement's points are the first's in exact arithmetic, and after
+/// rounding about two thirds of them are the same bits (a piece's duration is a difference of
+/// stretched times, rounded at their scale, which moves the others by an ulp or so). Where the
+/// angle's bits are the same, `sin_cos` is the same and is taken from here: a third of the second
+/// measurement's `sin_cos` are left (exp1: 28.6 M instead of 30.8 M instructions for both).
+pub(crate) struct Angles {
+    parts: Vec<Vec<[Angle; 4]>>,
+}
+
+/// `(σ/r as bits, sin, cos)` of one measured arc point (`u64::MAX` bits: none recorded).
+type Angle = (u64, f64, f64);
+
+impl Angles {
+    fn new(timed: &Timed) -> Angles {
+        let none = [(u64::MAX, 0.0, 0.0); 4];
+        Angles { parts: timed.parts.iter().map(|p| vec![none; p.knots.len().saturating_sub(1)]).collect() }
+    }
+}
+
+/// Whether a measurement records its arc points' `sin_cos` or takes them from a recording.
+enum Sines<'a> {
+    Record(&'a mut Angles),
+    Reuse(&'a Angles),
+}
+
+/// A chunk's slots of [`Angles`], to fill or to read.
+enum SlotsMut<'a> {
+    Record(&'a mut [[Angle; 4]]),
+    Reuse(&'a [[Angle; 4]]),
+}
+
+/// One piece's slots of [`Angles`].
+enum Slot<'a> {
+    Record(&'a mut [Angle; 4]),
+    Reuse(&'a [Angle; 4]),
 }
 
 /// `(segment, s as bits, f'(s), f''(s))` of the last point a measurement evaluated. The next
@@ -562,11 +640,52 @@ mod tests {
         assert!(timed.parts.len() >= 2 && knots > 4 * MEASURE_CHUNK, "{} parts, {knots} knots", timed.parts.len());
         let plain = measure_plain(&timed);
         assert!(plain.0 > 0.5 && plain.1 > 0.5, "{plain:?}");
+        let bits = |r: (f64, f64)| (r.0.to_bits(), r.1.to_bits());
         for threads in [1, 2, 3] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            let got = pool.install(|| timed.measure_ratios());
-            assert_eq!((got.0.to_bits(), got.1.to_bits()), (plain.0.to_bits(), plain.1.to_bits()), "{threads} threads");
+            let mut angles = Angles::new(&timed);
+            let got = pool.install(|| timed.measure_ratios(Sines::Record(&mut angles)));
+            assert_eq!(bits(got), bits(plain), "{threads} threads");
         }
+    }
+
+    #[test]
+    fn the_second_measurement_takes_the_first_ones_sines_and_is_the_plain_one() {
+        let timed = wavy();
+        let mut angles = Angles::new(&timed);
+        timed.measure_ratios(Sines::Record(&mut angles));
+        let mut stretched = timed.clone();
+        stretched.stretch(1.0 + 3e-4);
+        let plain = measure_plain(&stretched);
+        let bits = |r: (f64, f64)| (r.0.to_bits(), r.1.to_bits());
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let got = pool.install(|| stretched.measure_ratios(Sines::Reuse(&angles)));
+            assert_eq!(bits(got), bits(plain), "{threads} threads");
+        }
+        // Most points of the second measurement are recorded ones (same angle bits)...
+        let (mut recorded, mut same) = (0, 0);
+        for (part, slots) in stretched.parts.iter().zip(&angles.parts) {
+            for (i, slot) in slots.iter().enumerate() {
+                let (k, next) = (part.knots[i], part.knots[i + 1]);
+                for (n, f) in [0.25, 0.5, 0.75, 1.0].into_iter().enumerate() {
+                    if slot[n].0 != u64::MAX {
+                        let tau = f * (next.t - k.t);
+                        let s = (k.s + k.v * tau + 0.5 * k.acc * tau * tau).clamp(k.s, next.s);
+                        recorded += 1;
+                        same += usize::from(part.path.segments[k.seg].arc_angle(s).to_bits() == slot[n].0);
+                    }
+                }
+            }
+        }
+        assert!(recorded > 4 * MEASURE_CHUNK && same * 3 > recorded * 2 - recorded / 10, "{same} of {recorded} points");
+        // ...and the recording is what it uses: with the sines spoilt (the angles kept) it moves.
+        let mut spoilt = angles;
+        for a in spoilt.parts.iter_mut().flatten().flatten() {
+            (a.1, a.2) = (a.1 * 0.5, a.2 * 0.5);
+        }
+        let got = stretched.measure_ratios(Sines::Reuse(&spoilt));
+        assert_ne!(bits(got), bits(plain), "spoilt sines changed nothing");
     }
 
     #[test]
@@ -578,8 +697,13 @@ mod tests {
             let mut last = None;
             for i in 0..part.knots.len() - 1 {
                 let carried = last;
-                let got = timed.piece_ratios(part, i, (0.0, 0.0), &mut last, plain);
+                let mut slot = [(u64::MAX, 0.0, 0.0); 4];
+                let got = timed.piece_ratios(part, i, (0.0, 0.0), &mut last, plain, Slot::Record(&mut slot));
                 let want = piece_plain(&timed, part, i);
+                assert_eq!((got.0.to_bits(), got.1.to_bits()), (want.0.to_bits(), want.1.to_bits()), "piece {i}");
+                // Taken from the recording, the same piece is measured the same.
+                let mut again = carried;
+                let got = timed.piece_ratios(part, i, (0.0, 0.0), &mut again, plain, Slot::Reuse(&slot));
                 assert_eq!((got.0.to_bits(), got.1.to_bits()), (want.0.to_bits(), want.1.to_bits()), "piece {i}");
                 let k = part.knots[i];
                 if matches!(part.path.segments[k.seg].shape, path::Shape::Arc { .. }) {

@@ -139,14 +139,27 @@ impl Segment {
     pub fn derivs(&self, s: f64) -> (Q, Q) {
         match &self.shape {
             Shape::Line { dir, .. } => (*dir, [0.0; 6]),
-            Shape::Arc { x, y, radius, .. } => {
-                let sigma = (s - self.s0).clamp(0.0, self.len);
-                let (sn, cs) = (sigma / radius).sin_cos();
-                (
-                    std::array::from_fn(|j| -x[j] * sn + y[j] * cs),
-                    std::array::from_fn(|j| -(x[j] * cs + y[j] * sn) / radius),
-                )
-            }
+            Shape::Arc { .. } => self.arc_derivs(self.arc_angle(s).sin_cos()),
+        }
+    }
+
+    /// `σ/r` at global `s` on an arc (clamped into the segment; 0 on a line): the angle whose
+    /// `sin_cos` is most of an arc's [`Segment::derivs`].
+    pub fn arc_angle(&self, s: f64) -> f64 {
+        match &self.shape {
+            Shape::Line { .. } => 0.0,
+            Shape::Arc { radius, .. } => (s - self.s0).clamp(0.0, self.len) / radius,
+        }
+    }
+
+    /// [`Segment::derivs`] on an arc from `(sin, cos)` of its [`Segment::arc_angle`].
+    pub fn arc_derivs(&self, (sn, cs): (f64, f64)) -> (Q, Q) {
+        match &self.shape {
+            Shape::Line { dir, .. } => (*dir, [0.0; 6]),
+            Shape::Arc { x, y, radius, .. } => (
+                std::array::from_fn(|j| -x[j] * sn + y[j] * cs),
+                std::array::from_fn(|j| -(x[j] * cs + y[j] * sn) / radius),
+            ),
         }
     }
 
