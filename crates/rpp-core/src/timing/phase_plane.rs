@@ -13,6 +13,8 @@
 use super::path::{Path, Segment, Shape, Q};
 use rayon::prelude::*;
 use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::OnceLock;
 
 /// `|f'ᵢ|` at or below this counts as zero (the joint does not move along the path there; it is
 /// bounded only through the acceleration limit curve's `√(q̈maxᵢ / |f''ᵢ|)` term).
@@ -82,8 +84,8 @@ pub(crate) struct Plane<'a> {
     steps: usize,
     /// The last `(segment, s, f', f'')` evaluated (see [`Plane::derivs`]).
     memo: Cell<Option<(usize, f64, Q, Q, Q)>>,
-    /// Whether [`Plane::solve`] integrates the backward curves up front and replays them
-    /// ([`Trail`]); off only in the tests that compare against the plain integration.
+    /// Whether [`Plane::solve`] integrates the pairs' backward curves ahead on another thread and
+    /// replays them ([`Trail`]); off only in the tests that compare against the plain integration.
     replay: bool,
     /// Backward steps replayed from a trail instead of computed (what the tests check happens).
     replayed: usize,
@@ -95,9 +97,10 @@ pub(crate) struct Plane<'a> {
 /// the next switching point's curve undercuts it: it integrates that curve down to the current
 /// point ([`Plane::reach_back`], §V). Which pairs it tests depends on where the forward curves hit
 /// the limit curve, but each test is a function of the pair alone (the curve's start and
-/// [`Plane::back_step`] are functions of their inputs), so `solve` integrates the curve of every
-/// consecutive pair up front, in parallel and alongside its first forward curve: nearly every
-/// pair is tested on the paper scenes (exp1: 6,278 steps for all of them against 5,461 tested).
+/// [`Plane::back_step`] are functions of their inputs), so a helper on another thread integrates
+/// the curve of every consecutive pair in order, ahead of the forward integration, which takes
+/// them when it gets there ([`PairTrails`]): nearly every pair is tested on the paper scenes
+/// (exp1: 6,278 steps for all of them against 5,461 tested).
 /// And the backward curve `solve` integrates from a switching point is the one tested from it,
 /// step for step until it meets the profile, so [`Plane::backward`] takes those steps instead of
 /// computing them again. A step is only taken when its inputs match bit for bit; the profile is
@@ -120,32 +123,66 @@ impl TrailStep {
     }
 }
 
-/// Per consecutive pair of switching points, its [`Trail`] and what [`Plane::reach_back`] returned.
-type PairTrails = Vec<(Trail, Option<f64>)>;
+/// One consecutive pair's [`Trail`], what [`Plane::reach_back`] returned, and the steps it took.
+type PairTrail = Result<(Trail, Option<f64>, usize), String>;
 
-/// The curve of each consecutive pair of switching points (the last point's pair is the path's
+/// The curves of the consecutive pairs of switching points (the last point's pair is the path's
 /// end): entry `w` comes down from `switches[w + 1]` (or `(L, 0)` with `acc_end`) to
-/// `switches[w].s`, with what [`Plane::reach_back`] returned, and the steps the planes took.
-fn pair_trails(
-    (path, vmax, amax, dt): (&Path, Q, Q, f64),
-    switches: &[Switch],
+/// `switches[w].s`. The integration takes them as it needs them ([`PairTrails::get`]) while a
+/// helper on another thread integrates them ahead of it ([`PairTrails::run_ahead`]); each is a
+/// function of its pair alone, so whoever computes it, it is the same.
+struct PairTrails<'p> {
+    spec: (&'p Path, Q, Q, f64),
+    switches: &'p [Switch],
     acc_end: f64,
-) -> Result<(PairTrails, usize), String> {
-    let trails = (0..switches.len())
-        .into_par_iter()
-        .map(|w| {
-            let (ns, nv, nacc) = match switches.get(w + 1) {
-                Some(n) => (n.s, n.v, n.acc_before),
-                None => (path.length, 0.0, acc_end),
-            };
-            let mut plane = Plane::new(path, vmax, amax, dt);
-            let mut trail = Vec::new();
-            let reached = plane.reach_back(ns, nv, nacc, switches[w].s, &mut trail)?;
-            Ok((trail, reached, plane.steps))
-        })
-        .collect::<Result<Vec<_>, String>>()?;
-    let steps = trails.iter().map(|t| t.2).sum();
-    Ok((trails.into_iter().map(|(t, r, _)| (t, r)).collect(), steps))
+    cells: Vec<OnceLock<PairTrail>>,
+    /// The largest pair the integration has asked for: the helper skips the ones before it.
+    at: AtomicUsize,
+    /// Set when the integration is over: the helper stops.
+    done: AtomicBool,
+}
+
+impl<'p> PairTrails<'p> {
+    fn new(spec: (&'p Path, Q, Q, f64), switches: &'p [Switch], acc_end: f64) -> Self {
+        let cells = switches.iter().map(|_| OnceLock::new()).collect();
+        PairTrails { spec, switches, acc_end, cells, at: AtomicUsize::new(0), done: AtomicBool::new(false) }
+    }
+
+    fn compute(&self, w: usize) -> PairTrail {
+        let (path, vmax, amax, dt) = self.spec;
+        let (ns, nv, nacc) = match self.switches.get(w + 1) {
+            Some(n) => (n.s, n.v, n.acc_before),
+            None => (path.length, 0.0, self.acc_end),
+        };
+        let mut plane = Plane::new(path, vmax, amax, dt);
+        let mut trail = Vec::new();
+        let reached = plane.reach_back(ns, nv, nacc, self.switches[w].s, &mut trail)?;
+        Ok((trail, reached, plane.steps))
+    }
+
+    /// Pair `w`, computed here unless the helper has it (or is computing it: then it waits).
+    fn get(&self, w: usize) -> &PairTrail {
+        self.at.fetch_max(w, Ordering::Relaxed);
+        self.cells[w].get_or_init(|| self.compute(w))
+    }
+
+    /// The steps of pair `w` if they are computed already (a replay is worth no wait).
+    fn ready(&self, w: usize) -> &[TrailStep] {
+        match self.cells[w].get() {
+            Some(Ok((trail, ..))) => trail,
+            _ => &[],
+        }
+    }
+
+    /// Computes the pairs in order ahead of the integration, until it is done.
+    fn run_ahead(&self) {
+        let mut w = 0;
+        while w < self.cells.len() && !self.done.load(Ordering::Relaxed) {
+            w = w.max(self.at.load(Ordering::Relaxed));
+            self.cells[w].get_or_init(|| self.compute(w));
+            w += 1;
+        }
+    }
 }
 
 impl<'a> Plane<'a> {
@@ -410,28 +447,42 @@ impl<'a> Plane<'a> {
         let length = self.path.length;
         let last_seg = self.path.segments.len() - 1;
         let acc_end = self.acc_bounds(last_seg, length, 0.0).0;
+        if !self.replay {
+            return self.profile(&switches, acc_end, None);
+        }
+        let pairs = PairTrails::new((self.path, self.vmax, self.amax, self.dt), &switches, acc_end);
+        let (profile, ()) = rayon::join(
+            || {
+                let profile = self.profile(&switches, acc_end, Some(&pairs));
+                pairs.done.store(true, Ordering::Relaxed);
+                profile
+            },
+            || pairs.run_ahead(),
+        );
+        profile
+    }
+
+    /// The forward and backward integration of [`Plane::solve`] between the switching points,
+    /// with the pairs' curves from `pairs` (or integrated on the spot, without).
+    fn profile(
+        &mut self,
+        switches: &[Switch],
+        acc_end: f64,
+        pairs: Option<&PairTrails<'_>>,
+    ) -> Result<Profile, String> {
+        let length = self.path.length;
         let mut prof = vec![Pt { s: 0.0, v: 0.0 }];
         let mut acc = self.acc_bounds(0, 0.0, 0.0).1;
         let mut run_start = 0.0;
-        let (trails, mut fwd) = if self.replay {
-            let spec = (self.path, self.vmax, self.amax, self.dt);
-            let (trails, fwd) =
-                rayon::join(|| pair_trails(spec, &switches, acc_end), || self.forward(&mut prof, acc, run_start));
-            let (trails, steps) = trails?;
-            self.steps += steps;
-            (Some(trails), fwd)
-        } else {
-            (None, self.forward(&mut prof, acc, run_start))
-        };
         // The steps of the tested curve from switching point `i` (from the end: `switches.len()`).
         let trail_from = |i: usize| -> &[TrailStep] {
-            match (&trails, i.checked_sub(1)) {
-                (Some(t), Some(w)) => &t[w].0,
+            match (pairs, i.checked_sub(1)) {
+                (Some(p), Some(w)) => p.ready(w),
                 _ => &[],
             }
         };
         loop {
-            match fwd? {
+            match self.forward(&mut prof, acc, run_start)? {
                 Forward::End => break,
                 Forward::Hit(s_hit) => {
                     let from = s_hit.max(run_start + 1e-12 * (1.0 + run_start));
@@ -449,8 +500,14 @@ impl<'a> Plane<'a> {
                             Some(n) => (n.s, n.v, n.acc_before),
                             None => (length, 0.0, acc_end),
                         };
-                        let reached = match &trails {
-                            Some(t) => t[i].1,
+                        let reached = match pairs {
+                            Some(p) => match p.get(i) {
+                                Ok((_, reached, steps)) => {
+                                    self.steps += steps;
+                                    *reached
+                                }
+                                Err(e) => return Err(e.clone()),
+                            },
                             None => self.reach_back(ns, nv, nacc, sw.s, &mut Vec::new())?,
                         };
                         match reached {
@@ -476,7 +533,6 @@ impl<'a> Plane<'a> {
                     self.backward(&mut prof, sw.s, sw.v, sw.acc_before, trail_from(i))?;
                     acc = sw.acc_after;
                     run_start = sw.s;
-                    fwd = self.forward(&mut prof, acc, run_start);
                 }
             }
         }
