@@ -123,6 +123,32 @@ impl TrailStep {
     }
 }
 
+/// `a[j] / b[j]` for the six joints, two to an SSE2 division on x86-64 (part of the architecture):
+/// the quotients are IEEE divisions either way, so the same bits, but the divider takes a pair in
+/// the time of one. The integration's bounds and limit curve divide six times per evaluation,
+/// and the compiler sinks each scalar division into the branch of the joint that uses it.
+#[inline(always)]
+fn div6(a: &Q, b: &Q) -> Q {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_div_pd, _mm_loadu_pd, _mm_storeu_pd};
+        let mut q = [0.0; 6];
+        for i in (0..6).step_by(2) {
+            // SAFETY: SSE2 is baseline on x86-64, and each load and store touches elements i and
+            // i + 1 (< 6) of a six-element array.
+            unsafe {
+                let x = _mm_div_pd(_mm_loadu_pd(a.as_ptr().add(i)), _mm_loadu_pd(b.as_ptr().add(i)));
+                _mm_storeu_pd(q.as_mut_ptr().add(i), x);
+            }
+        }
+        q
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        std::array::from_fn(|j| a[j] / b[j])
+    }
+}
+
 /// One consecutive pair's [`Trail`], what [`Plane::reach_back`] returned, and the steps it took.
 type PairTrail = Result<(Trail, Option<f64>, usize), String>;
 
@@ -215,12 +241,12 @@ impl<'a> Plane<'a> {
     fn acc_bounds(&self, k: usize, s: f64, v: f64) -> (f64, f64) {
         let (d1, d2, w) = self.derivs(k, s);
         let v2 = v * v;
+        let c = div6(&std::array::from_fn(|j| -d2[j] * v2), &d1);
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for j in 0..6 {
             if d1[j].abs() > ZERO_DERIV {
-                let c = -d2[j] * v2 / d1[j];
-                lo = lo.max(c - w[j]);
-                hi = hi.min(c + w[j]);
+                lo = lo.max(c[j] - w[j]);
+                hi = hi.min(c[j] + w[j]);
             }
         }
         (lo, hi)
@@ -234,14 +260,13 @@ impl<'a> Plane<'a> {
         // The minimum is taken over the squares and one square root taken at the end: √ is
         // monotone and correctly rounded, so this is the minimum of the roots.
         // The ratios f''ᵢ/f'ᵢ and weights q̈maxᵢ/|f'ᵢ| are computed once per joint.
-        let mut r = [0.0; 6];
+        let r = div6(d2, d1);
         let mut w = [0.0; 6];
         let mut moving = [false; 6];
         let mut m2 = f64::INFINITY;
         for i in 0..6 {
             if d1[i].abs() > ZERO_DERIV {
                 moving[i] = true;
-                r[i] = d2[i] / d1[i];
                 w[i] = weights[i];
             } else if d2[i] != 0.0 {
                 m2 = m2.min(self.amax[i] / d2[i].abs());
@@ -269,11 +294,8 @@ impl<'a> Plane<'a> {
 
     /// Velocity limit curve `ṡ_max_vel(s) = minᵢ q̇maxᵢ / |f'ᵢ(s)|` from `f'(s)` (§IV-C).
     fn vlc_of(&self, d1: &Q) -> f64 {
-        d1.iter()
-            .zip(&self.vmax)
-            .filter(|(d, _)| d.abs() > ZERO_DERIV)
-            .map(|(d, v)| v / d.abs())
-            .fold(f64::INFINITY, f64::min)
+        let q = div6(&self.vmax, &d1.map(f64::abs));
+        (0..6).filter(|&j| d1[j].abs() > ZERO_DERIV).map(|j| q[j]).fold(f64::INFINITY, f64::min)
     }
 
     /// The limit curve `min(ṡ_max_acc, ṡ_max_vel)` on segment `k`.
