@@ -958,6 +958,31 @@ mod tests {
         }
     }
 
+    /// Any f64, specials (zeros, infinities, NaN, subnormals) several times as often as chance.
+    fn any_f64() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            proptest::num::f64::ANY,
+            Just(0.0),
+            Just(-0.0),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            Just(f64::NAN),
+            Just(f64::MIN_POSITIVE / 3.0),
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn div6_is_six_divisions(a in proptest::array::uniform6(any_f64()), b in proptest::array::uniform6(any_f64())) {
+            let got = div6(&a, &b);
+            for j in 0..6 {
+                let want = a[j] / b[j];
+                // NaN payloads may differ; any NaN is the same answer.
+                prop_assert!(got[j].to_bits() == want.to_bits() || (got[j].is_nan() && want.is_nan()), "{j}");
+            }
+        }
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(48))]
         #[test]
