@@ -258,13 +258,13 @@ pub fn time_parameterize(waypoints: &[[f64; 6]], limits: &Limits, options: &Timi
         max_acceleration: limits.max_acceleration,
     };
     let mut angles = Angles::new(&timed);
-    let (vr, ar) = timed.measure_ratios(Sines::Record(&mut angles));
+    let (vr, ar) = timed.measure_ratios(&mut angles, Sines::Record);
     let stretch = vr.max(ar.sqrt()).max(1.0);
     if stretch > 1.0 {
         timed.stretch(stretch);
     }
     // Unstretched, a second measurement would repeat the first exactly.
-    let (vr, ar) = if stretch > 1.0 { timed.measure_ratios(Sines::Reuse(&angles)) } else { (vr, ar) };
+    let (vr, ar) = if stretch > 1.0 { timed.measure_ratios(&mut angles, Sines::Reuse) } else { (vr, ar) };
     timed.max_velocity_ratio = vr;
     timed.max_acceleration_ratio = ar;
     timed.time_stretch = stretch;
@@ -397,48 +397,27 @@ impl Timed {
     /// The pieces are measured in parallel: a maximum of non-negative values does not depend on
     /// the order it is taken in, so the result is the same on any number of threads. `sines` says
     /// whether the arc points' `sin_cos` are recorded or taken from a recording ([`Angles`]).
-    fn measure_ratios(&self, sines: Sines<'_>) -> (f64, f64) {
+    fn measure_ratios(&self, angles: &mut Angles, sines: Sines) -> (f64, f64) {
         use rayon::prelude::*;
         let max2 = |a: (f64, f64), b: (f64, f64)| (a.0.max(b.0), a.1.max(b.1));
-        // Chunks of pieces, each measured in order with its own last point.
-        let chunk = |part: &Part, c: usize, mut slots: SlotsMut<'_>| {
-            let pieces = part.knots.len().saturating_sub(1);
-            let (mut r, mut last) = ((0.0, 0.0), None);
-            for (n, i) in (c * MEASURE_CHUNK..((c + 1) * MEASURE_CHUNK).min(pieces)).enumerate() {
-                let slot = match &mut slots {
-                    SlotsMut::Record(s) => Slot::Record(&mut s[n]),
-                    SlotsMut::Reuse(s) => Slot::Reuse(&s[n]),
-                };
-                r = self.piece_ratios(part, i, r, &mut last, raise, slot);
-            }
-            r
-        };
-        match sines {
-            Sines::Record(angles) => self
-                .parts
-                .iter()
-                .zip(angles.parts.iter_mut())
-                .map(|(part, slots)| {
-                    slots
-                        .par_chunks_mut(MEASURE_CHUNK)
-                        .enumerate()
-                        .map(|(c, s)| chunk(part, c, SlotsMut::Record(s)))
-                        .reduce(|| (0.0, 0.0), max2)
-                })
-                .fold((0.0, 0.0), max2),
-            Sines::Reuse(angles) => self
-                .parts
-                .iter()
-                .zip(&angles.parts)
-                .map(|(part, slots)| {
-                    slots
-                        .par_chunks(MEASURE_CHUNK)
-                        .enumerate()
-                        .map(|(c, s)| chunk(part, c, SlotsMut::Reuse(s)))
-                        .reduce(|| (0.0, 0.0), max2)
-                })
-                .fold((0.0, 0.0), max2),
-        }
+        self.parts
+            .iter()
+            .zip(angles.parts.iter_mut())
+            .map(|(part, slots)| {
+                // Chunks of pieces, each measured in order with its own last point.
+                slots
+                    .par_chunks_mut(MEASURE_CHUNK)
+                    .enumerate()
+                    .map(|(c, slots)| {
+                        let (mut r, mut last) = ((0.0, 0.0), None);
+                        for (n, slot) in slots.iter_mut().enumerate() {
+                            r = self.piece_ratios(part, c * MEASURE_CHUNK + n, r, &mut last, raise, slot, sines);
+                        }
+                        r
+                    })
+                    .reduce(|| (0.0, 0.0), max2)
+            })
+            .fold((0.0, 0.0), max2)
     }
 
     /// [`Timed::measure_ratios`] over the piece from knot `i` to knot `i + 1` of `part`, raising
@@ -446,6 +425,7 @@ impl Timed {
     /// derivatives of the previous piece's last point from one piece to the next ([`LastDerivs`]);
     /// `slot` records or supplies the `sin_cos` of the points at τ = ¼, ½, ¾, 1 ([`Angles`]).
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn piece_ratios(
         &self,
         part: &Part,
@@ -453,7 +433,8 @@ impl Timed {
         (mut vr, mut ar): (f64, f64),
         last: &mut LastDerivs,
         raise: impl Fn(f64, f64, f64) -> f64,
-        mut slot: Slot<'_>,
+        slot: &mut [Angle; 4],
+        sines: Sines,
     ) -> (f64, f64) {
         let (k, next) = (part.knots[i], part.knots[i + 1]);
         let seg = &part.path.segments[k.seg];
@@ -479,12 +460,12 @@ impl Timed {
                 _ if n == 0 => seg.derivs(s),
                 _ => {
                     let angle = seg.arc_angle(s);
-                    let sc = match &mut slot {
-                        Slot::Reuse(got) if got[n - 1].0 == angle.to_bits() => (got[n - 1].1, got[n - 1].2),
-                        Slot::Reuse(_) => angle.sin_cos(),
-                        Slot::Record(put) => {
+                    let sc = match sines {
+                        Sines::Reuse if slot[n - 1].0 == angle.to_bits() => (slot[n - 1].1, slot[n - 1].2),
+                        Sines::Reuse => angle.sin_cos(),
+                        Sines::Record => {
                             let sc = angle.sin_cos();
-                            put[n - 1] = (angle.to_bits(), sc.0, sc.1);
+                            slot[n - 1] = (angle.to_bits(), sc.0, sc.1);
                             sc
                         }
                     };
@@ -525,21 +506,10 @@ impl Angles {
 }
 
 /// Whether a measurement records its arc points' `sin_cos` or takes them from a recording.
-enum Sines<'a> {
-    Record(&'a mut Angles),
-    Reuse(&'a Angles),
-}
-
-/// A chunk's slots of [`Angles`], to fill or to read.
-enum SlotsMut<'a> {
-    Record(&'a mut [[Angle; 4]]),
-    Reuse(&'a [[Angle; 4]]),
-}
-
-/// One piece's slots of [`Angles`].
-enum Slot<'a> {
-    Record(&'a mut [Angle; 4]),
-    Reuse(&'a [Angle; 4]),
+#[derive(Clone, Copy)]
+enum Sines {
+    Record,
+    Reuse,
 }
 
 /// `(segment, s as bits, f'(s), f''(s))` of the last point a measurement evaluated. The next
@@ -644,7 +614,7 @@ mod tests {
         for threads in [1, 2, 3] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             let mut angles = Angles::new(&timed);
-            let got = pool.install(|| timed.measure_ratios(Sines::Record(&mut angles)));
+            let got = pool.install(|| timed.measure_ratios(&mut angles, Sines::Record));
             assert_eq!(bits(got), bits(plain), "{threads} threads");
         }
     }
@@ -653,14 +623,14 @@ mod tests {
     fn the_second_measurement_takes_the_first_ones_sines_and_is_the_plain_one() {
         let timed = wavy();
         let mut angles = Angles::new(&timed);
-        timed.measure_ratios(Sines::Record(&mut angles));
+        timed.measure_ratios(&mut angles, Sines::Record);
         let mut stretched = timed.clone();
         stretched.stretch(1.0 + 3e-4);
         let plain = measure_plain(&stretched);
         let bits = |r: (f64, f64)| (r.0.to_bits(), r.1.to_bits());
         for threads in [1, 2, 3] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            let got = pool.install(|| stretched.measure_ratios(Sines::Reuse(&angles)));
+            let got = pool.install(|| stretched.measure_ratios(&mut angles, Sines::Reuse));
             assert_eq!(bits(got), bits(plain), "{threads} threads");
         }
         // Most points of the second measurement are recorded ones (same angle bits)...
@@ -684,7 +654,7 @@ mod tests {
         for a in spoilt.parts.iter_mut().flatten().flatten() {
             (a.1, a.2) = (a.1 * 0.5, a.2 * 0.5);
         }
-        let got = stretched.measure_ratios(Sines::Reuse(&spoilt));
+        let got = stretched.measure_ratios(&mut spoilt, Sines::Reuse);
         assert_ne!(bits(got), bits(plain), "spoilt sines changed nothing");
     }
 
@@ -698,12 +668,12 @@ mod tests {
             for i in 0..part.knots.len() - 1 {
                 let carried = last;
                 let mut slot = [(u64::MAX, 0.0, 0.0); 4];
-                let got = timed.piece_ratios(part, i, (0.0, 0.0), &mut last, plain, Slot::Record(&mut slot));
+                let got = timed.piece_ratios(part, i, (0.0, 0.0), &mut last, plain, &mut slot, Sines::Record);
                 let want = piece_plain(&timed, part, i);
                 assert_eq!((got.0.to_bits(), got.1.to_bits()), (want.0.to_bits(), want.1.to_bits()), "piece {i}");
                 // Taken from the recording, the same piece is measured the same.
                 let mut again = carried;
-                let got = timed.piece_ratios(part, i, (0.0, 0.0), &mut again, plain, Slot::Reuse(&slot));
+                let got = timed.piece_ratios(part, i, (0.0, 0.0), &mut again, plain, &mut slot, Sines::Reuse);
                 assert_eq!((got.0.to_bits(), got.1.to_bits()), (want.0.to_bits(), want.1.to_bits()), "piece {i}");
                 let k = part.knots[i];
                 if matches!(part.path.segments[k.seg].shape, path::Shape::Arc { .. }) {
