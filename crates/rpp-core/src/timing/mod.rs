@@ -491,7 +491,7 @@ impl Timed {
 /// stretched times, rounded at their scale, which moves the others by an ulp or so). Where the
 /// angle's bits are the same, `sin_cos` is the same and is taken from here: a third of the second
 /// measurement's `sin_cos` are left (exp1: 28.6 M instead of 30.8 M instructions for both).
-pub(crate) struct Angles {
+struct Angles {
     parts: Vec<Vec<[Angle; 4]>>,
 }
 
