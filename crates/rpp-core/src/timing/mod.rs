@@ -449,9 +449,13 @@ impl Timed {
             }
             return (vr, ar);
         }
+        // The five points first, and the four angles that may need a `sin_cos` (they are
+        // independent: their divisions overlap instead of each waiting for the last `sin_cos`).
+        let tau = [0.0, 0.25, 0.5, 0.75, 1.0].map(|f| f * h);
+        let at = tau.map(|tau| (k.s + k.v * tau + 0.5 * k.acc * tau * tau).clamp(k.s, next.s));
+        let angles = seg.arc_angles(&[at[1], at[2], at[3], at[4]]);
         for (n, f) in [0.0, 0.25, 0.5, 0.75, 1.0].into_iter().enumerate() {
-            let tau = f * h;
-            let s = (k.s + k.v * tau + 0.5 * k.acc * tau * tau).clamp(k.s, next.s);
+            let (tau, s) = (tau[n], at[n]);
             let v = (k.v + k.acc * tau).max(0.0);
             // Only the first point can be the last piece's last one (the others lie inside).
             let reuse = f == 0.0 && matches!(last, Some((sk, sb, ..)) if *sk == k.seg && *sb == s.to_bits());
@@ -459,7 +463,7 @@ impl Timed {
                 Some((_, _, d1, d2)) if reuse => (*d1, *d2),
                 _ if n == 0 => seg.derivs(s),
                 _ => {
-                    let angle = seg.arc_angle(s);
+                    let angle = angles[n - 1];
                     let sc = match sines {
                         Sines::Reuse if slot[n - 1].0 == angle.to_bits() => (slot[n - 1].1, slot[n - 1].2),
                         Sines::Reuse => angle.sin_cos(),

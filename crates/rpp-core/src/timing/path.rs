@@ -152,6 +152,14 @@ impl Segment {
         }
     }
 
+    /// [`Segment::arc_angle`] at four points, the divisions two at a time (the same bits).
+    pub fn arc_angles(&self, s: &[f64; 4]) -> [f64; 4] {
+        match &self.shape {
+            Shape::Line { .. } => [0.0; 4],
+            Shape::Arc { radius, .. } => div_pairs(&s.map(|s| (s - self.s0).clamp(0.0, self.len)), &[*radius; 4]),
+        }
+    }
+
     /// [`Segment::derivs`] on an arc from `(sin, cos)` of its [`Segment::arc_angle`].
     pub fn arc_derivs(&self, (sn, cs): (f64, f64)) -> (Q, Q) {
         match &self.shape {
@@ -165,6 +173,34 @@ impl Segment {
 
     pub fn end(&self) -> f64 {
         self.s0 + self.len
+    }
+}
+
+/// `a[j] / b[j]` for even `N`, two to an SSE2 division on x86-64 (part of the architecture): the
+/// quotients are IEEE divisions either way, so the same bits, but the divider takes a pair in the
+/// time of one. The phase plane's bounds and limit curve divide six times per evaluation and the
+/// measurement four times per piece; left scalar, the compiler sinks each division into the
+/// branch that uses it, and they run one after another.
+#[inline(always)]
+pub(crate) fn div_pairs<const N: usize>(a: &[f64; N], b: &[f64; N]) -> [f64; N] {
+    const { assert!(N % 2 == 0) };
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_div_pd, _mm_loadu_pd, _mm_storeu_pd};
+        let mut q = [0.0; N];
+        for i in (0..N).step_by(2) {
+            // SAFETY: SSE2 is baseline on x86-64, and each load and store touches elements i and
+            // i + 1 (< N, N even) of an N-element array.
+            unsafe {
+                let x = _mm_div_pd(_mm_loadu_pd(a.as_ptr().add(i)), _mm_loadu_pd(b.as_ptr().add(i)));
+                _mm_storeu_pd(q.as_mut_ptr().add(i), x);
+            }
+        }
+        q
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        std::array::from_fn(|j| a[j] / b[j])
     }
 }
 

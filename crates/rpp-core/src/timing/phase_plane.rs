@@ -10,7 +10,7 @@
 //! makes intersections exact), and no piece straddles a segment boundary of the path, where `f''`
 //! jumps.
 
-use super::path::{Path, Segment, Shape, Q};
+use super::path::{div_pairs, Path, Segment, Shape, Q};
 use rayon::prelude::*;
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -123,32 +123,6 @@ impl TrailStep {
     }
 }
 
-/// `a[j] / b[j]` for the six joints, two to an SSE2 division on x86-64 (part of the architecture):
-/// the quotients are IEEE divisions either way, so the same bits, but the divider takes a pair in
-/// the time of one. The integration's bounds and limit curve divide six times per evaluation,
-/// and the compiler sinks each scalar division into the branch of the joint that uses it.
-#[inline(always)]
-fn div6(a: &Q, b: &Q) -> Q {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_mm_div_pd, _mm_loadu_pd, _mm_storeu_pd};
-        let mut q = [0.0; 6];
-        for i in (0..6).step_by(2) {
-            // SAFETY: SSE2 is baseline on x86-64, and each load and store touches elements i and
-            // i + 1 (< 6) of a six-element array.
-            unsafe {
-                let x = _mm_div_pd(_mm_loadu_pd(a.as_ptr().add(i)), _mm_loadu_pd(b.as_ptr().add(i)));
-                _mm_storeu_pd(q.as_mut_ptr().add(i), x);
-            }
-        }
-        q
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        std::array::from_fn(|j| a[j] / b[j])
-    }
-}
-
 /// One consecutive pair's [`Trail`], what [`Plane::reach_back`] returned, and the steps it took.
 type PairTrail = Result<(Trail, Option<f64>, usize), String>;
 
@@ -241,7 +215,7 @@ impl<'a> Plane<'a> {
     fn acc_bounds(&self, k: usize, s: f64, v: f64) -> (f64, f64) {
         let (d1, d2, w) = self.derivs(k, s);
         let v2 = v * v;
-        let c = div6(&std::array::from_fn(|j| -d2[j] * v2), &d1);
+        let c = div_pairs(&std::array::from_fn(|j| -d2[j] * v2), &d1);
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for j in 0..6 {
             if d1[j].abs() > ZERO_DERIV {
@@ -260,7 +234,7 @@ impl<'a> Plane<'a> {
         // The minimum is taken over the squares and one square root taken at the end: √ is
         // monotone and correctly rounded, so this is the minimum of the roots.
         // The ratios f''ᵢ/f'ᵢ and weights q̈maxᵢ/|f'ᵢ| are computed once per joint.
-        let r = div6(d2, d1);
+        let r = div_pairs(d2, d1);
         let mut w = [0.0; 6];
         let mut moving = [false; 6];
         let mut m2 = f64::INFINITY;
@@ -294,7 +268,7 @@ impl<'a> Plane<'a> {
 
     /// Velocity limit curve `ṡ_max_vel(s) = minᵢ q̇maxᵢ / |f'ᵢ(s)|` from `f'(s)` (§IV-C).
     fn vlc_of(&self, d1: &Q) -> f64 {
-        let q = div6(&self.vmax, &d1.map(f64::abs));
+        let q = div_pairs(&self.vmax, &d1.map(f64::abs));
         (0..6).filter(|&j| d1[j].abs() > ZERO_DERIV).map(|j| q[j]).fold(f64::INFINITY, f64::min)
     }
 
@@ -973,12 +947,14 @@ mod tests {
 
     proptest! {
         #[test]
-        fn div6_is_six_divisions(a in proptest::array::uniform6(any_f64()), b in proptest::array::uniform6(any_f64())) {
-            let got = div6(&a, &b);
+        fn div_pairs_is_scalar_division(a in proptest::array::uniform6(any_f64()), b in proptest::array::uniform6(any_f64())) {
+            let (got, got4) = (div_pairs(&a, &b), div_pairs(&[a[0], a[1], a[2], a[3]], &[b[0], b[1], b[2], b[3]]));
             for j in 0..6 {
                 let want = a[j] / b[j];
                 // NaN payloads may differ; any NaN is the same answer.
-                prop_assert!(got[j].to_bits() == want.to_bits() || (got[j].is_nan() && want.is_nan()), "{j}");
+                let same = |x: f64| x.to_bits() == want.to_bits() || (x.is_nan() && want.is_nan());
+                prop_assert!(same(got[j]), "{j}");
+                prop_assert!(j >= 4 || same(got4[j]), "{j} of 4");
             }
         }
     }
