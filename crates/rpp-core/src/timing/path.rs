@@ -183,7 +183,7 @@ impl Segment {
 /// branch that uses it, and they run one after another.
 #[inline(always)]
 pub(crate) fn div_pairs<const N: usize>(a: &[f64; N], b: &[f64; N]) -> [f64; N] {
-    const { assert!(N % 2 == 0) };
+    const { assert!(N.is_multiple_of(2)) };
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_div_pd, _mm_loadu_pd, _mm_storeu_pd};
