@@ -124,7 +124,7 @@ pub(crate) struct Segment {
 impl Segment {
     /// Configuration at global `s` (clamped into the segment).
     pub fn config(&self, s: f64) -> Q {
-        let sigma = (s - self.s0).clamp(0.0, self.len);
+        let sigma = self.sigma(s);
         match &self.shape {
             Shape::Line { start, dir } => axpy(sigma, dir, start),
             Shape::Arc { center, x, y, radius } => {
@@ -143,12 +143,17 @@ impl Segment {
         }
     }
 
+    /// `σ = s − s0`, clamped into the segment.
+    fn sigma(&self, s: f64) -> f64 {
+        (s - self.s0).clamp(0.0, self.len)
+    }
+
     /// `σ/r` at global `s` on an arc (clamped into the segment; 0 on a line): the angle whose
     /// `sin_cos` is most of an arc's [`Segment::derivs`].
     pub fn arc_angle(&self, s: f64) -> f64 {
         match &self.shape {
             Shape::Line { .. } => 0.0,
-            Shape::Arc { radius, .. } => (s - self.s0).clamp(0.0, self.len) / radius,
+            Shape::Arc { radius, .. } => self.sigma(s) / radius,
         }
     }
 
@@ -156,7 +161,7 @@ impl Segment {
     pub fn arc_angles(&self, s: &[f64; 4]) -> [f64; 4] {
         match &self.shape {
             Shape::Line { .. } => [0.0; 4],
-            Shape::Arc { radius, .. } => div_pairs(&s.map(|s| (s - self.s0).clamp(0.0, self.len)), &[*radius; 4]),
+            Shape::Arc { radius, .. } => div_pairs(&s.map(|s| self.sigma(s)), &[*radius; 4]),
         }
     }
 

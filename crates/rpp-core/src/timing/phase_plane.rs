@@ -123,6 +123,15 @@ impl TrailStep {
     }
 }
 
+/// Where the backward curve of pair `w` starts: `(s, ṡ, first-step s̈)` of `switches[w + 1]`, or
+/// of the path's end `(L, 0)` with `acc_end` for the last switching point.
+fn pair_start(switches: &[Switch], w: usize, length: f64, acc_end: f64) -> (f64, f64, f64) {
+    match switches.get(w + 1) {
+        Some(n) => (n.s, n.v, n.acc_before),
+        None => (length, 0.0, acc_end),
+    }
+}
+
 /// One consecutive pair's [`Trail`], what [`Plane::reach_back`] returned, and the steps it took.
 type PairTrail = Result<(Trail, Option<f64>, usize), String>;
 
@@ -150,10 +159,7 @@ impl<'p> PairTrails<'p> {
 
     fn compute(&self, w: usize) -> PairTrail {
         let (path, vmax, amax, dt) = self.spec;
-        let (ns, nv, nacc) = match self.switches.get(w + 1) {
-            Some(n) => (n.s, n.v, n.acc_before),
-            None => (path.length, 0.0, self.acc_end),
-        };
+        let (ns, nv, nacc) = pair_start(self.switches, w, path.length, self.acc_end);
         let mut plane = Plane::new(path, vmax, amax, dt);
         let mut trail = Vec::new();
         let reached = plane.reach_back(ns, nv, nacc, self.switches[w].s, &mut trail)?;
@@ -492,10 +498,6 @@ impl<'a> Plane<'a> {
                     // a curve below the next one's is below everything the next one is.
                     let mut to_end = false;
                     loop {
-                        let (ns, nv, nacc) = match switches.get(i + 1) {
-                            Some(n) => (n.s, n.v, n.acc_before),
-                            None => (length, 0.0, acc_end),
-                        };
                         let reached = match pairs {
                             Some(p) => match p.get(i) {
                                 Ok((_, reached, steps)) => {
@@ -504,7 +506,10 @@ impl<'a> Plane<'a> {
                                 }
                                 Err(e) => return Err(e.clone()),
                             },
-                            None => self.reach_back(ns, nv, nacc, sw.s, &mut Vec::new())?,
+                            None => {
+                                let (ns, nv, nacc) = pair_start(switches, i, length, acc_end);
+                                self.reach_back(ns, nv, nacc, sw.s, &mut Vec::new())?
+                            }
                         };
                         match reached {
                             Some(v) if v < sw.v => match switches.get(i + 1) {
