@@ -454,6 +454,7 @@ impl Timed {
         let tau = [0.0, 0.25, 0.5, 0.75, 1.0].map(|f| f * h);
         let at = tau.map(|tau| (k.s + k.v * tau + 0.5 * k.acc * tau * tau).clamp(k.s, next.s));
         let angles = seg.arc_angles(&[at[1], at[2], at[3], at[4]]);
+        let (mut tv, mut ta) = (raise_below(vr, &self.max_velocity), raise_below(ar, &self.max_acceleration));
         for (n, f) in [0.0, 0.25, 0.5, 0.75, 1.0].into_iter().enumerate() {
             let (tau, s) = (tau[n], at[n]);
             let v = (k.v + k.acc * tau).max(0.0);
@@ -479,10 +480,18 @@ impl Timed {
             if f == 1.0 {
                 *last = Some((k.seg, s.to_bits(), d1, d2));
             }
-            for j in 0..6 {
-                vr = raise(vr, (d1[j] * v).abs(), self.max_velocity[j]);
-                ar = raise(ar, (d1[j] * k.acc + d2[j] * v * v).abs(), self.max_acceleration[j]);
+            let xv: path::Q = std::array::from_fn(|j| (d1[j] * v).abs());
+            let xa: path::Q = std::array::from_fn(|j| (d1[j] * k.acc + d2[j] * v * v).abs());
+            // Most points raise nothing: one vector test of all twelve filters instead of twelve
+            // branches (a point that passes it would be left unchanged by every `raise`).
+            if below_all(&xv, &tv) && below_all(&xa, &ta) {
+                continue;
             }
+            for j in 0..6 {
+                vr = raise(vr, xv[j], self.max_velocity[j]);
+                ar = raise(ar, xa[j], self.max_acceleration[j]);
+            }
+            (tv, ta) = (raise_below(vr, &self.max_velocity), raise_below(ar, &self.max_acceleration));
         }
         (vr, ar)
     }
@@ -532,11 +541,43 @@ const MEASURE_CHUNK: usize = 512;
 /// (the measurement's main cost) is skipped.
 #[inline(always)]
 fn raise(r: f64, x: f64, m: f64) -> f64 {
-    const BELOW: f64 = 1.0 - 1.0 / (1u64 << 50) as f64;
-    if x < r * m * BELOW {
+    if x < r * m * RAISE_BELOW {
         r
     } else {
         r.max(x / m)
+    }
+}
+
+/// The factor `1 − 2⁻⁵⁰` of [`raise`]'s filter.
+const RAISE_BELOW: f64 = 1.0 - 1.0 / (1u64 << 50) as f64;
+
+/// [`raise`]'s filter thresholds `fl(fl(r m_j) (1 − 2⁻⁵⁰))` for the six joints: `x_j` below its
+/// threshold leaves `raise(r, x_j, m_j) = r`.
+#[inline(always)]
+fn raise_below(r: f64, m: &path::Q) -> path::Q {
+    m.map(|m| r * m * RAISE_BELOW)
+}
+
+/// Whether `x[j] < t[j]` for every joint (false where either is NaN), as three SSE2 comparisons
+/// (baseline on x86-64) and one mask instead of six branches.
+#[inline(always)]
+fn below_all(x: &path::Q, t: &path::Q) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_and_pd, _mm_cmplt_pd, _mm_loadu_pd, _mm_movemask_pd};
+        // SAFETY: SSE2 is baseline on x86-64; the loads read elements 0..6 of six-element arrays.
+        unsafe {
+            let lt = |i: usize| _mm_cmplt_pd(_mm_loadu_pd(x.as_ptr().add(i)), _mm_loadu_pd(t.as_ptr().add(i)));
+            _mm_movemask_pd(_mm_and_pd(_mm_and_pd(lt(0), lt(2)), lt(4))) == 0b11
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let mut all = true;
+        for j in 0..6 {
+            all &= x[j] < t[j];
+        }
+        all
     }
 }
 #[cfg(test)]
@@ -597,6 +638,33 @@ mod tests {
             // Also quotients within a few ulps of r, where the filter must not decide wrongly.
             let x = match near { 0 => x, 1 => r * m, _ => f64::from_bits((r * m).to_bits() + 1) };
             prop_assert_eq!(raise(r, x, m).to_bits(), r.max(x / m).to_bits());
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn below_all_is_every_scalar_comparison(
+            x in proptest::array::uniform6(prop_oneof![0.0f64..4.0, Just(f64::NAN), Just(f64::INFINITY)]),
+            t in proptest::array::uniform6(prop_oneof![0.0f64..4.0, Just(f64::NAN)]),
+            equal in proptest::array::uniform6(any::<bool>()),
+        ) {
+            // Equal pairs too, where `<` must say no.
+            let x: path::Q = std::array::from_fn(|j| if equal[j] { t[j] } else { x[j] });
+            prop_assert_eq!(below_all(&x, &t), (0..6).all(|j| x[j] < t[j]));
+        }
+    }
+
+    #[test]
+    fn below_all_fails_on_any_one_lane() {
+        let t = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let x = t.map(|t| t * 0.5);
+        assert!(below_all(&x, &t));
+        for j in 0..6 {
+            for (xj, tj) in [(t[j], t[j]), (t[j] * 2.0, t[j]), (f64::NAN, t[j]), (x[j], f64::NAN)] {
+                let (mut x, mut t) = (x, t);
+                (x[j], t[j]) = (xj, tj);
+                assert!(!below_all(&x, &t), "lane {j}: {xj} against {tj}");
+            }
         }
     }
 

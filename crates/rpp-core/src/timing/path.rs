@@ -165,13 +165,15 @@ impl Segment {
         }
     }
 
-    /// [`Segment::derivs`] on an arc from `(sin, cos)` of its [`Segment::arc_angle`].
+    /// [`Segment::derivs`] on an arc from `(sin, cos)` of its [`Segment::arc_angle`]. The six
+    /// divisions of `f''` by the radius run two at a time ([`div_pairs`], the same quotients): the
+    /// phase plane evaluates this at every step and the measurement at four points per piece.
     pub fn arc_derivs(&self, (sn, cs): (f64, f64)) -> (Q, Q) {
         match &self.shape {
             Shape::Line { dir, .. } => (*dir, [0.0; 6]),
             Shape::Arc { x, y, radius, .. } => (
                 std::array::from_fn(|j| -x[j] * sn + y[j] * cs),
-                std::array::from_fn(|j| -(x[j] * cs + y[j] * sn) / radius),
+                div_pairs(&std::array::from_fn(|j| -(x[j] * cs + y[j] * sn)), &[*radius; 6]),
             ),
         }
     }

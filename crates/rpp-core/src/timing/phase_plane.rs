@@ -212,7 +212,7 @@ impl<'a> Plane<'a> {
             }
         }
         let (d1, d2) = self.seg(k).derivs(s);
-        let w: Q = std::array::from_fn(|j| self.amax[j] / d1[j].abs());
+        let w: Q = div_pairs(&self.amax, &d1.map(f64::abs));
         self.memo.set(Some((k, s, d1, d2, w)));
         (d1, d2, w)
     }
