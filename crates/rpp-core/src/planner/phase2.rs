@@ -2,7 +2,7 @@
 //! end, the feasible (candidate, Θ) of the lowest posture-increment count M with the least eq. 11
 //! motion (or the first feasible one), committed and never revisited.
 
-use super::validity::{add_reason, Reasons, Validity};
+use super::validity::{Reasons, Tally, Validity};
 use super::{Context, Stage};
 use crate::config::{Interpolation, Selection};
 use crate::motion::{cartesian_motion_from_valid, joint_motion, Rejection};
@@ -204,12 +204,12 @@ impl Context<'_> {
             }
             let prev = nodes[t - 1].clone();
             let prev_pose = pose_from_xyz_rpy(positions[t - 1], prev.rpy);
-            let mut reasons = Reasons::new();
+            let mut reasons = Tally::default();
             let mut chosen: Option<Chosen> = None;
             for group in self.groups.groups(prev.rpy) {
                 // A cancelled plan fails here; `plan_with` discards the failure.
                 if self.cancelled() {
-                    return Err(Phase2Fail { depth: t, reasons });
+                    return Err(Phase2Fail { depth: t, reasons: reasons.into_reasons() });
                 }
                 let results: Vec<Evaluated> = group
                     .par_iter()
@@ -235,7 +235,7 @@ impl Context<'_> {
                         }
                         Evaluated::Rejected { at_node, motions } => {
                             for why in at_node.iter().chain(&motions) {
-                                add_reason(&mut reasons, why);
+                                reasons.add(why);
                             }
                         }
                     }
@@ -257,6 +257,7 @@ impl Context<'_> {
                     cost += step_cost;
                 }
                 None => {
+                    let reasons = reasons.into_reasons();
                     if !cancelled {
                         memo.record(t, Err(reasons.clone()));
                         self.greedy_memo.put(q0, memo, keys, positions);

@@ -18,6 +18,51 @@ pub(crate) fn add_reason(r: &mut Reasons, why: &Rejection) {
     *r.entry(*why).or_insert(0) += 1;
 }
 
+/// Rejection counts gathered one at a time on a hot path (greedy Phase 2 adds one for every
+/// rejected IK solution and motion of every candidate), turned into [`Reasons`] once. A node
+/// sees a handful of distinct reasons, so a short list compared by label address (no string
+/// comparison) beats a B-tree search with string comparisons for each of tens of thousands of
+/// additions. Two equal labels at different addresses only make two entries, which
+/// [`Tally::into_reasons`] adds up: the counts are the same either way.
+#[derive(Default)]
+pub(crate) struct Tally {
+    counts: Vec<(Rejection, usize)>,
+}
+
+impl Tally {
+    /// Counts one rejection.
+    pub(crate) fn add(&mut self, why: &Rejection) {
+        match self.counts.iter_mut().find(|(r, _)| same_at_address(r, why)) {
+            Some((_, n)) => *n += 1,
+            None => self.counts.push((*why, 1)),
+        }
+    }
+
+    /// The counts as [`Reasons`].
+    pub(crate) fn into_reasons(self) -> Reasons {
+        let mut r = Reasons::new();
+        for (why, n) in self.counts {
+            *r.entry(why).or_insert(0) += n;
+        }
+        r
+    }
+}
+
+/// `a == b` with labels compared by address: true implies equal, false may still be equal
+/// labels at two addresses.
+#[inline]
+fn same_at_address(a: &Rejection, b: &Rejection) -> bool {
+    match (a, b) {
+        (Rejection::Collision { label: la, obstacle: oa }, Rejection::Collision { label: lb, obstacle: ob }) => {
+            oa == ob && std::ptr::eq(*la, *lb)
+        }
+        (Rejection::SelfCollision { a: a1, b: b1 }, Rejection::SelfCollision { a: a2, b: b2 }) => {
+            std::ptr::eq(*a1, *a2) && std::ptr::eq(*b1, *b2)
+        }
+        _ => a == b,
+    }
+}
+
 /// The JSON form: reason key (`collision:O2->M2`, ...) → count.
 pub(crate) fn keyed(r: &Reasons) -> BTreeMap<String, usize> {
     let mut out = BTreeMap::new();
@@ -132,5 +177,36 @@ impl Iterator for Verdicts<'_> {
         let s = self.sols.get(self.next)?;
         self.next += 1;
         Some(self.validity.admit_itself(&s.q))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn a_tally_counts_what_add_reason_counts(picks in proptest::collection::vec(0usize..9, 0..200)) {
+            // The same label at a second address, as a label built at run time would be.
+            let copy: &'static str = Box::leak(String::from("O2->M2").into_boxed_str());
+            let pool = [
+                Rejection::NoIk,
+                Rejection::Limits { joint: 2 },
+                Rejection::Limits { joint: 5 },
+                Rejection::Singular,
+                Rejection::Collision { label: "O2->M2", obstacle: 0 },
+                Rejection::Collision { label: copy, obstacle: 0 },
+                Rejection::Collision { label: "O2->M2", obstacle: 3 },
+                Rejection::SelfCollision { a: "O2->M2", b: copy },
+                Rejection::Jump,
+            ];
+            let (mut tally, mut want) = (Tally::default(), Reasons::new());
+            for &i in &picks {
+                tally.add(&pool[i]);
+                add_reason(&mut want, &pool[i]);
+            }
+            prop_assert_eq!(tally.into_reasons(), want);
+        }
     }
 }
