@@ -104,6 +104,11 @@ impl Part {
         self.knots.last().map_or(0.0, |k| k.t - self.t0)
     }
 
+    /// Whether the piece from knot `i` to knot `i + 1` lies on a blend arc.
+    fn is_arc(&self, i: usize) -> bool {
+        matches!(self.path.segments[self.knots[i].seg].shape, path::Shape::Arc { .. })
+    }
+
     /// `(s, ṡ, s̈, segment)` at absolute time `t` within the part.
     fn state(&self, t: f64) -> (f64, f64, f64, usize) {
         let i = self.knots.partition_point(|k| k.t <= t).saturating_sub(1).min(self.knots.len() - 1);
@@ -257,7 +262,7 @@ pub fn time_parameterize(waypoints: &[[f64; 6]], limits: &Limits, options: &Timi
         max_velocity: limits.max_velocity,
         max_acceleration: limits.max_acceleration,
     };
-    let mut angles = Angles::new(&timed);
+    let mut angles = Angles::default();
     let (vr, ar) = timed.measure_ratios(&mut angles, Sines::Record);
     let stretch = vr.max(ar.sqrt()).max(1.0);
     if stretch > 1.0 {
@@ -400,18 +405,39 @@ impl Timed {
     fn measure_ratios(&self, angles: &mut Angles, sines: Sines) -> (f64, f64) {
         use rayon::prelude::*;
         let max2 = |a: (f64, f64), b: (f64, f64)| (a.0.max(b.0), a.1.max(b.1));
+        let pieces = |part: &Part| part.knots.len().saturating_sub(1);
+        if let Sines::Record = sines {
+            angles.parts = self.parts.iter().map(|p| vec![Vec::new(); pieces(p).div_ceil(MEASURE_CHUNK)]).collect();
+        }
         self.parts
             .iter()
             .zip(angles.parts.iter_mut())
-            .map(|(part, slots)| {
+            .map(|(part, chunks)| {
                 // Chunks of pieces, each measured in order with its own last point.
-                slots
-                    .par_chunks_mut(MEASURE_CHUNK)
+                chunks
+                    .par_iter_mut()
                     .enumerate()
-                    .map(|(c, slots)| {
-                        let (mut r, mut last) = ((0.0, 0.0), None);
-                        for (n, slot) in slots.iter_mut().enumerate() {
-                            r = self.piece_ratios(part, c * MEASURE_CHUNK + n, r, &mut last, raise, slot, sines);
+                    .map(|(c, rec)| {
+                        let range = c * MEASURE_CHUNK..((c + 1) * MEASURE_CHUNK).min(pieces(part));
+                        if let Sines::Record = sines {
+                            *rec = Vec::with_capacity(range.len());
+                        }
+                        let (mut r, mut last, mut arcs, mut spare) = ((0.0, 0.0), None, 0, NO_ANGLES);
+                        for i in range {
+                            let slot = if !part.is_arc(i) {
+                                &mut spare
+                            } else {
+                                arcs += 1;
+                                match sines {
+                                    Sines::Record => {
+                                        rec.push(NO_ANGLES);
+                                        rec.last_mut().expect("just pushed")
+                                    }
+                                    // (Short of entries, the piece computes its own sines.)
+                                    Sines::Reuse => rec.get_mut(arcs - 1).unwrap_or(&mut spare),
+                                }
+                            };
+                            r = self.piece_ratios(part, i, r, &mut last, raise, slot, sines);
                         }
                         r
                     })
@@ -497,26 +523,29 @@ impl Timed {
     }
 }
 
-/// The `sin_cos` of the arc points of the first measurement, four per piece (τ = ¼, ½, ¾, 1),
-/// each with its angle's bits. The stretch that follows the first measurement scales `ṡ`, `s̈`
-/// and `t`, so the second measurement's points are the first's in exact arithmetic, and after
-/// rounding about two thirds of them are the same bits (a piece's duration is a difference of
-/// stretched times, rounded at their scale, which moves the others by an ulp or so). Where the
+/// The `sin_cos` of the arc points of the first measurement, four per arc piece (τ = ¼, ½, ¾,
+/// 1), each with its angle's bits. The stretch that follows the first measurement scales `ṡ`,
+/// `s̈` and `t`, so the second measurement's points are the first's in exact arithmetic, and
+/// after rounding about two thirds of them are the same bits (a piece's duration is a difference
+/// of stretched times, rounded at their scale, which moves the others by an ulp or so). Where the
 /// angle's bits are the same, `sin_cos` is the same and is taken from here: a third of the second
 /// measurement's `sin_cos` are left (exp1: 28.6 M instead of 30.8 M instructions for both).
+///
+/// Kept per part and per chunk of [`MEASURE_CHUNK`] pieces, the arc pieces in order (the stretch
+/// changes no segment, so both measurements see the same arcs), each chunk's list filled by the
+/// task that measures it. One array for all pieces (1.4 MB on fp) came fresh from the system on
+/// every plan and took about 1 ms of page faults to fill; a chunk's list (at most 48 kB) comes
+/// from the allocator's heap, which the planning before it has already touched.
+#[derive(Default)]
 struct Angles {
-    parts: Vec<Vec<[Angle; 4]>>,
+    parts: Vec<Vec<Vec<[Angle; 4]>>>,
 }
 
 /// `(σ/r as bits, sin, cos)` of one measured arc point (`u64::MAX` bits: none recorded).
 type Angle = (u64, f64, f64);
 
-impl Angles {
-    fn new(timed: &Timed) -> Angles {
-        let none = [(u64::MAX, 0.0, 0.0); 4];
-        Angles { parts: timed.parts.iter().map(|p| vec![none; p.knots.len().saturating_sub(1)]).collect() }
-    }
-}
+/// A piece's slots with nothing recorded.
+const NO_ANGLES: [Angle; 4] = [(u64::MAX, 0.0, 0.0); 4];
 
 /// Whether a measurement records its arc points' `sin_cos` or takes them from a recording.
 #[derive(Clone, Copy)]
@@ -685,7 +714,7 @@ mod tests {
         let bits = |r: (f64, f64)| (r.0.to_bits(), r.1.to_bits());
         for threads in [1, 2, 3] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            let mut angles = Angles::new(&timed);
+            let mut angles = Angles::default();
             let got = pool.install(|| timed.measure_ratios(&mut angles, Sines::Record));
             assert_eq!(bits(got), bits(plain), "{threads} threads");
         }
@@ -694,7 +723,7 @@ mod tests {
     #[test]
     fn the_second_measurement_takes_the_first_ones_sines_and_is_the_plain_one() {
         let timed = wavy();
-        let mut angles = Angles::new(&timed);
+        let mut angles = Angles::default();
         timed.measure_ratios(&mut angles, Sines::Record);
         let mut stretched = timed.clone();
         stretched.stretch(1.0 + 3e-4);
@@ -707,8 +736,14 @@ mod tests {
         }
         // Most points of the second measurement are recorded ones (same angle bits)...
         let (mut recorded, mut same) = (0, 0);
-        for (part, slots) in stretched.parts.iter().zip(&angles.parts) {
-            for (i, slot) in slots.iter().enumerate() {
+        for (part, chunks) in stretched.parts.iter().zip(&angles.parts) {
+            // One entry per arc piece, in order across the chunks.
+            let mut slots = chunks.iter().flatten();
+            for i in 0..part.knots.len() - 1 {
+                if !part.is_arc(i) {
+                    continue;
+                }
+                let slot = slots.next().expect("an entry for every arc piece");
                 let (k, next) = (part.knots[i], part.knots[i + 1]);
                 for (n, f) in [0.25, 0.5, 0.75, 1.0].into_iter().enumerate() {
                     if slot[n].0 != u64::MAX {
@@ -719,11 +754,12 @@ mod tests {
                     }
                 }
             }
+            assert!(slots.next().is_none(), "entries beyond the arc pieces");
         }
         assert!(recorded > 4 * MEASURE_CHUNK && same * 3 > recorded * 2 - recorded / 10, "{same} of {recorded} points");
         // ...and the recording is what it uses: with the sines spoilt (the angles kept) it moves.
         let mut spoilt = angles;
-        for a in spoilt.parts.iter_mut().flatten().flatten() {
+        for a in spoilt.parts.iter_mut().flatten().flatten().flatten() {
             (a.1, a.2) = (a.1 * 0.5, a.2 * 0.5);
         }
         let got = stretched.measure_ratios(&mut spoilt, Sines::Reuse);
