@@ -406,8 +406,15 @@ impl Timed {
         use rayon::prelude::*;
         let max2 = |a: (f64, f64), b: (f64, f64)| (a.0.max(b.0), a.1.max(b.1));
         let pieces = |part: &Part| part.knots.len().saturating_sub(1);
+        // One list per chunk of every part: a recording of another shape (or none) is brought to
+        // this one, so that no piece goes unmeasured (a piece without entries computes its sines).
+        let chunks: Vec<usize> = self.parts.iter().map(|p| pieces(p).div_ceil(MEASURE_CHUNK)).collect();
         if let Sines::Record = sines {
-            angles.parts = self.parts.iter().map(|p| vec![Vec::new(); pieces(p).div_ceil(MEASURE_CHUNK)]).collect();
+            angles.parts.clear();
+        }
+        angles.parts.resize_with(chunks.len(), Vec::new);
+        for (lists, &n) in angles.parts.iter_mut().zip(&chunks) {
+            lists.resize_with(n, Vec::new);
         }
         self.parts
             .iter()
@@ -609,6 +616,7 @@ fn below_all(x: &path::Q, t: &path::Q) -> bool {
         all
     }
 }
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -645,20 +653,33 @@ mod tests {
             .fold((0.0, 0.0), max2)
     }
 
-    /// A dense wavy path (many arcs, several thousand pieces) with a stop in the middle.
-    fn wavy() -> Timed {
-        let mut pts: Vec<[f64; 6]> = (0..300)
+    /// The first `n` of 300 points along a wavy curve, timed (with a reversal after point 150, which
+    /// the path cannot blend: a stop, so two parts, when `n` reaches it).
+    fn wavy_timed(n: usize) -> Timed {
+        let mut pts: Vec<[f64; 6]> = (0..n)
             .map(|i| {
                 let u = i as f64 / 299.0;
                 [1.5 * u, 0.8 * (9.0 * u).sin(), -0.6 * u * u, 0.4 * (5.0 * u).cos(), 0.3 * u, -0.2 * (7.0 * u).sin()]
             })
             .collect();
-        // Back along the incoming segment: a reversal, which the path cannot blend.
-        let (a, b) = (pts[149], pts[150]);
-        pts.insert(151, std::array::from_fn(|j| b[j] - 0.5 * (b[j] - a[j])));
+        if n > 151 {
+            // Back along the incoming segment.
+            let (a, b) = (pts[149], pts[150]);
+            pts.insert(151, std::array::from_fn(|j| b[j] - 0.5 * (b[j] - a[j])));
+        }
         let limits =
             Limits { max_velocity: [2.0, 2.0, 2.0, 3.0, 3.0, 3.0], max_acceleration: [4.0, 4.0, 4.0, 8.0, 8.0, 8.0] };
         time_parameterize(&pts, &limits, &TimingOptions { max_deviation: 1e-4, time_step: 1e-3 }).unwrap()
+    }
+
+    /// A dense wavy path (many arcs, several thousand pieces) with a stop in the middle.
+    fn wavy() -> Timed {
+        wavy_timed(300)
+    }
+
+    /// The first third of [`wavy`]'s path alone: one part, fewer pieces.
+    fn wavy_short() -> Timed {
+        wavy_timed(100)
     }
 
     proptest! {
@@ -764,6 +785,13 @@ mod tests {
         }
         let got = stretched.measure_ratios(&mut spoilt, Sines::Reuse);
         assert_ne!(bits(got), bits(plain), "spoilt sines changed nothing");
+        // Without a recording, or with one of another trajectory, every piece is still measured.
+        let got = stretched.measure_ratios(&mut Angles::default(), Sines::Reuse);
+        assert_eq!(bits(got), bits(plain), "no recording");
+        let mut short = Angles::default();
+        wavy_short().measure_ratios(&mut short, Sines::Record);
+        let got = stretched.measure_ratios(&mut short, Sines::Reuse);
+        assert_eq!(bits(got), bits(plain), "another trajectory's recording");
     }
 
     #[test]
