@@ -577,21 +577,24 @@ const MEASURE_CHUNK: usize = 512;
 /// (the measurement's main cost) is skipped.
 #[inline(always)]
 fn raise(r: f64, x: f64, m: f64) -> f64 {
-    if x < r * m * RAISE_BELOW {
+    if x < threshold(r, m) {
         r
     } else {
         r.max(x / m)
     }
 }
 
-/// The factor `1 − 2⁻⁵⁰` of [`raise`]'s filter.
-const RAISE_BELOW: f64 = 1.0 - 1.0 / (1u64 << 50) as f64;
+/// [`raise`]'s filter `fl(fl(r m) (1 − 2⁻⁵⁰))`: `x` below it leaves `raise(r, x, m) = r`.
+#[inline(always)]
+fn threshold(r: f64, m: f64) -> f64 {
+    const BELOW: f64 = 1.0 - 1.0 / (1u64 << 50) as f64;
+    r * m * BELOW
+}
 
-/// [`raise`]'s filter thresholds `fl(fl(r m_j) (1 − 2⁻⁵⁰))` for the six joints: `x_j` below its
-/// threshold leaves `raise(r, x_j, m_j) = r`.
+/// [`threshold`] for the six joints, the vector that [`below_all`] tests a point against.
 #[inline(always)]
 fn raise_below(r: f64, m: &path::Q) -> path::Q {
-    m.map(|m| r * m * RAISE_BELOW)
+    m.map(|m| threshold(r, m))
 }
 
 /// Whether `x[j] < t[j]` for every joint (false where either is NaN), as three SSE2 comparisons
