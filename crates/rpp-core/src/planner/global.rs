@@ -37,7 +37,7 @@
 //!   only add its time.
 
 use super::phase2::{pose_at, Phase2Fail, Phase2Ok, Placed};
-use super::validity::{add_reason, Reasons};
+use super::validity::{add_reasons, Reasons};
 use super::Context;
 use crate::config::Interpolation;
 use crate::ladder::{lazy_shortest_path, LadderFailure, LadderGraph, LazyOptions};
@@ -704,9 +704,7 @@ impl<'p> Context<'p> {
                 let mut reasons = Reasons::new();
                 for (why, count) in rejections {
                     if let EdgeReject::Motion(r) = why {
-                        for _ in 0..count {
-                            add_reason(&mut reasons, &r);
-                        }
+                        add_reasons(&mut reasons, &r, count);
                     }
                 }
                 Err(Phase2Fail { depth: deepest + 1, reasons })

@@ -15,7 +15,14 @@ pub(crate) type Reasons = BTreeMap<Rejection, usize>;
 
 /// Counts one rejection.
 pub(crate) fn add_reason(r: &mut Reasons, why: &Rejection) {
-    *r.entry(*why).or_insert(0) += 1;
+    add_reasons(r, why, 1);
+}
+
+/// Counts `n` rejections for the same reason (none: no entry).
+pub(crate) fn add_reasons(r: &mut Reasons, why: &Rejection, n: usize) {
+    if n > 0 {
+        *r.entry(*why).or_insert(0) += n;
+    }
 }
 
 /// Rejection counts gathered one at a time on a hot path (greedy Phase 2 adds one for every
@@ -42,7 +49,7 @@ impl Tally {
     pub(crate) fn into_reasons(self) -> Reasons {
         let mut r = Reasons::new();
         for (why, n) in self.counts {
-            *r.entry(why).or_insert(0) += n;
+            add_reasons(&mut r, &why, n);
         }
         r
     }

@@ -427,7 +427,7 @@ impl Timed {
                     .map(|(c, rec)| {
                         let range = c * MEASURE_CHUNK..((c + 1) * MEASURE_CHUNK).min(pieces(part));
                         if let Sines::Record = sines {
-                            *rec = Vec::with_capacity(range.len());
+                            rec.reserve(range.len());
                         }
                         let (mut r, mut last, mut arcs, mut spare) = ((0.0, 0.0), None, 0, NO_ANGLES);
                         for i in range {
