@@ -29,29 +29,33 @@ pub fn rotation_to_rpy(r: &Rotation3<f64>) -> [f64; 3] {
 }
 
 /// Wraps an angle in radians to (-π, π].
+///
+/// For `|a| < 2π` (differences of two joint values, sums of two wrapped angles: nearly every
+/// call) `a % 2π` is `a` itself, so `rem_euclid` is `a` or `a + 2π` and the rest is the same
+/// arithmetic: that path skips `fmod`, a software routine on this target, with the same bits
+/// ([`wrap_angle_fmod`] is the definition; a test compares the two).
+#[inline(always)]
 pub fn wrap_angle(a: f64) -> f64 {
+    const TWO_PI: f64 = 2.0 * PI;
+    if a.abs() < TWO_PI {
+        let mut w = if a < 0.0 { a + TWO_PI } else { a };
+        if w > PI {
+            w -= TWO_PI;
+        }
+        w
+    } else {
+        wrap_angle_fmod(a)
+    }
+}
+
+/// [`wrap_angle`] by its definition, `a mod 2π` moved into (-π, π].
+#[inline(never)]
+fn wrap_angle_fmod(a: f64) -> f64 {
     let mut w = a.rem_euclid(2.0 * PI);
     if w > PI {
         w -= 2.0 * PI;
     }
     w
-}
-
-/// [`wrap_angle`] bit for bit, without its `fmod` (a software routine, called 48 times per sample)
-/// when `|a| < 2π`, which holds for most differences of two joint values: there `a % 2π` is `a`
-/// itself, so `rem_euclid` is `a` or `a + 2π` and the rest is the same arithmetic.
-#[inline(always)]
-pub(crate) fn wrap_near(a: f64) -> f64 {
-    const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
-    if a.abs() < TWO_PI {
-        let mut w = if a < 0.0 { a + TWO_PI } else { a };
-        if w > std::f64::consts::PI {
-            w -= TWO_PI;
-        }
-        w
-    } else {
-        wrap_angle(a)
-    }
 }
 
 /// Wraps an angle in degrees to (-180, 180].
@@ -118,7 +122,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn wrap_near_is_wrap_angle_bit_for_bit() {
+    fn wrap_angle_is_its_fmod_definition_bit_for_bit() {
         // Dense over ±5π, the seams at 0, ±π, ±2π and their neighbours, signed zeros and non-finite.
         let mut xs: Vec<f64> =
             (-500_000..=500_000).map(|i| i as f64 * (PI / 100_000.0) + 1e-9 * (i % 11) as f64).collect();
@@ -133,7 +137,7 @@ mod tests {
         }
         xs.extend([-0.0, f64::MIN_POSITIVE, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300, -1e300]);
         for x in xs {
-            let (a, b) = (wrap_near(x), wrap_angle(x));
+            let (a, b) = (wrap_angle(x), wrap_angle_fmod(x));
             assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "{x:e}: {a:e} vs {b:e}");
         }
     }

@@ -43,7 +43,7 @@
 //! rest, so the pose is still reproduced.
 
 use crate::error::{Result, RppError};
-use crate::pose::{wrap_angle, wrap_near};
+use crate::pose::wrap_angle;
 use crate::robot::kinematics::fk::LinkConst;
 use crate::robot::{DhJoint, Robot};
 use nalgebra::{Isometry3, Matrix3, Vector3};
@@ -476,7 +476,7 @@ impl Robot {
         }
         let prep = self.prepare(pose)?;
         let roots = self.shoulder_roots(&prep);
-        let d1 = roots.map(|r| r.map(|r| wrap_near(r.q1 - prev[0]).abs()));
+        let d1 = roots.map(|r| r.map(|r| wrap_angle(r.q1 - prev[0]).abs()));
         let mut best = Nearest::default();
         // Nearer root first; equal bounds keep the branch order.
         let order = if matches!((d1[0], d1[1]), (Some(a), Some(b)) if b < a) { [1, 0] } else { [0, 1] };
@@ -486,7 +486,7 @@ impl Robot {
                 continue;
             }
             let Some(wrists) = self.wrists(&prep, &sh) else { continue };
-            let lb = wrists.map(|w| lb1.max(wrap_near(w.q5 - prev[4]).abs()).max(wrap_near(w.q6 - prev[5]).abs()));
+            let lb = wrists.map(|w| lb1.max(wrap_angle(w.q5 - prev[4]).abs()).max(wrap_angle(w.q6 - prev[5]).abs()));
             for wi in if lb[1] < lb[0] { [1, 0] } else { [0, 1] } {
                 if best.excludes(lb[wi]) {
                     continue;
@@ -775,7 +775,7 @@ impl Nearest {
 /// The wrapped differences of `q` from `prev`, their largest magnitude and their summed magnitude.
 #[inline(always)]
 fn branch_distance(q: &[f64; 6], prev: &[f64; 6]) -> ([f64; 6], f64, f64) {
-    let d: [f64; 6] = std::array::from_fn(|i| wrap_near(q[i] - prev[i]));
+    let d: [f64; 6] = std::array::from_fn(|i| wrap_angle(q[i] - prev[i]));
     let worst = d.iter().map(|x| x.abs()).fold(0.0, f64::max);
     let sum: f64 = d.iter().map(|x| x.abs()).sum();
     (d, worst, sum)
