@@ -7,6 +7,7 @@ use crate::pose::{rpy_to_rotation, wrap_angle};
 use nalgebra::UnitQuaternion;
 use std::collections::HashMap;
 use std::f64::consts::PI;
+use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::{Arc, Mutex};
 
 /// One posture increment `(ix, iy, iz)` in units of `180°/n`.
@@ -121,9 +122,16 @@ pub struct CandidateGroups<'a> {
 /// The rotations of the candidates so far, bucketed by their quaternion's coordinates so that the
 /// alias test looks at the few nearby ones instead of all (it was quadratic: 7·10¹⁰ dot products,
 /// minutes, for the 373,248 increments of `posture_step_deg = 5`). The test itself is unchanged.
+///
+/// A cell's rotations are a list threaded through one vector (no allocation per cell), and the
+/// cells are hashed by [`CellHasher`]: with std's SipHash and a vector per cell, the bookkeeping
+/// cost more than the rotations it tests (about 2,000 instructions a candidate).
 #[derive(Default)]
 struct Seen {
-    cells: HashMap<[i64; 4], Vec<UnitQuaternion<f64>>>,
+    /// Cell → its latest rotation, an index into `rotations`.
+    heads: HashMap<[i64; 4], u32, BuildHasherDefault<CellHasher>>,
+    /// Each rotation and the one inserted before it in its cell ([`Seen::END`]: none).
+    rotations: Vec<(UnitQuaternion<f64>, u32)>,
 }
 
 impl Seen {
@@ -132,9 +140,11 @@ impl Seen {
     /// `|<q1, q2>| > 1 - 1e-12` puts `q2` or `-q2` within `√(2·1e-12) ≈ 1.42e-6` of `q1`, so each
     /// coordinate within this.
     const REACH: f64 = 2e-6;
+    /// The end of a cell's list.
+    const END: u32 = u32::MAX;
 
     fn cell(x: f64) -> i64 {
-        (x / Self::CELL).floor() as i64
+        floor_to_i64(x / Self::CELL)
     }
 
     /// Whether `q` is the rotation of an earlier candidate (either quaternion sign).
@@ -147,10 +157,15 @@ impl Seen {
                 for b in lo[1]..=hi[1] {
                     for d in lo[2]..=hi[2] {
                         for e in lo[3]..=hi[3] {
-                            let Some(list) = self.cells.get(&[a, b, d, e]) else { continue };
-                            // |<q1, q2>| = cos(θ/2): equal rotations (either sign) within ~3e-6 rad.
-                            if list.iter().any(|s| s.coords.dot(&q.coords).abs() > 1.0 - 1e-12) {
-                                return true;
+                            let Some(&head) = self.heads.get(&[a, b, d, e]) else { continue };
+                            let mut i = head;
+                            while i != Self::END {
+                                let (s, before) = &self.rotations[i as usize];
+                                // |<q1, q2>| = cos(θ/2): equal rotations (either sign) within ~3e-6 rad.
+                                if s.coords.dot(&q.coords).abs() > 1.0 - 1e-12 {
+                                    return true;
+                                }
+                                i = *before;
                             }
                         }
                     }
@@ -162,7 +177,59 @@ impl Seen {
 
     fn insert(&mut self, q: UnitQuaternion<f64>) {
         let key = std::array::from_fn(|i| Self::cell(q.coords[i]));
-        self.cells.entry(key).or_default().push(q);
+        // At most 8n³ ≤ 373,248 rotations (n ≤ 36), far below `END`.
+        let index = self.rotations.len() as u32;
+        let before = self.heads.insert(key, index).unwrap_or(Self::END);
+        self.rotations.push((q, before));
+    }
+}
+
+/// `x.floor() as i64` for every `x` (NaN: 0; saturating), without `floor`, a libm call on
+/// baseline x86-64: `x as i64` truncates toward zero (saturating), which is one above the floor
+/// exactly when it lands above `x`.
+#[inline(always)]
+fn floor_to_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// A multiply–rotate hash (the FxHash recipe) for [`Seen`]'s cell keys: four small integers, so
+/// neither SipHash's resistance to chosen keys nor its cost is needed. Only lookups use it (no
+/// map is iterated), so it cannot change an order.
+#[derive(Default)]
+struct CellHasher(u64);
+
+impl CellHasher {
+    const K: u64 = 0xf135_7aea_2e62_a9c5;
+
+    #[inline(always)]
+    fn add(&mut self, word: u64) {
+        self.0 = (self.0 ^ word).wrapping_mul(Self::K).rotate_left(26);
+    }
+}
+
+impl Hasher for CellHasher {
+    #[inline]
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut word = [0u8; 8];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.add(u64::from_le_bytes(word));
+        }
+    }
+
+    #[inline]
+    fn write_i64(&mut self, v: i64) {
+        self.add(v as u64);
+    }
+
+    #[inline]
+    fn finish(&self) -> u64 {
+        self.0
     }
 }
 
@@ -192,10 +259,11 @@ fn next_group(
 ) -> Option<Vec<Candidate>> {
     while *next < increments.len() {
         let m = increments[*next].m();
-        let mut group = Vec::new();
-        while *next < increments.len() && increments[*next].m() == m {
-            let inc = increments[*next];
-            *next += 1;
+        let size = increments[*next..].iter().take_while(|i| i.m() == m).count();
+        let mut group = Vec::with_capacity(size);
+        let members = &increments[*next..*next + size];
+        *next += size;
+        for &inc in members {
             let d = inc.delta(n);
             let p = prev_rpy;
             let rpy = [wrap_angle(p[0] + d[0]), wrap_angle(p[1] + d[1]), wrap_angle(p[2] + d[2])];
@@ -274,6 +342,71 @@ pub(crate) const GROUP_CACHE_MAX_INCREMENTS: usize = 4096;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    proptest::proptest! {
+        #[test]
+        fn floor_to_i64_is_floor_as_i64(x in proptest::num::f64::ANY, k in -5000i64..5000, ulps in -3i64..=3) {
+            // Any bits (NaN, infinities, huge), and integers and their neighbours, where truncation
+            // and floor part.
+            let near = f64::from_bits((k as f64 / 7.0).to_bits().wrapping_add(ulps as u64));
+            for v in [x, k as f64, near, (k as f64) + f64::EPSILON * ulps as f64] {
+                proptest::prop_assert_eq!(floor_to_i64(v), v.floor() as i64, "{:e}", v);
+            }
+        }
+
+        #[test]
+        fn seen_finds_what_a_scan_of_all_finds(
+            picks in proptest::collection::vec((proptest::array::uniform4(-1.0f64..1.0), 0usize..4, -3i32..=3), 1..60),
+        ) {
+            // Rotations, some repeated with a nudge of a few 1e-7 (inside the test's reach), some
+            // with the other sign, some near a cell boundary: each asked before it is inserted.
+            let mut seen = Seen::default();
+            let mut all: Vec<UnitQuaternion<f64>> = Vec::new();
+            for (i, (v, kind, nudge)) in picks.iter().enumerate() {
+                let base = match (kind, all.len()) {
+                    (1 | 2, len) if len > 0 => all[i % len].coords,
+                    _ => nalgebra::Vector4::from(*v),
+                };
+                let mut c = base * if *kind == 2 { -1.0 } else { 1.0 };
+                c[i % 4] += *nudge as f64 * 3e-7;
+                if *kind == 3 {
+                    c[0] = (c[0] / Seen::CELL).round() * Seen::CELL + *nudge as f64 * 1e-7;
+                }
+                if c.norm() < 1e-3 {
+                    continue;
+                }
+                let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::from(c));
+                let scan = all.iter().any(|s| s.coords.dot(&q.coords).abs() > 1.0 - 1e-12);
+                proptest::prop_assert_eq!(seen.contains(&q), scan);
+                seen.insert(q);
+                all.push(q);
+            }
+        }
+    }
+
+    #[test]
+    fn seen_looks_past_the_latest_rotation_of_a_cell() {
+        // Three rotations in one cell, none an alias of another (about 1e-4 apart): each is
+        // found again under either sign, wherever it sits in the cell's list.
+        // Unit coordinates (0.6 cos φ, 0.6 sin φ, d, e), all mid-cell for these φ.
+        let (d, e) = (0.4805, (1.0f64 - 0.36 - 0.4805 * 0.4805).sqrt());
+        let q = |x: f64| {
+            let phi = 0.7 + x;
+            UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(e, 0.6 * phi.cos(), 0.6 * phi.sin(), d))
+        };
+        let (a, b, c) = (q(0.0), q(2e-4), q(4e-4));
+        let mut seen = Seen::default();
+        for r in [a, b, c] {
+            assert!(!seen.contains(&r));
+            seen.insert(r);
+        }
+        assert_eq!(seen.heads.len(), 1, "one cell");
+        for r in [a, b, c] {
+            assert!(seen.contains(&r));
+            assert!(seen.contains(&UnitQuaternion::new_unchecked(-r.into_inner())));
+        }
+        assert!(!seen.contains(&q(1e-4)));
+    }
 
     #[test]
     fn symmetric_keys_are_distinct() {
