@@ -17,6 +17,7 @@ pub mod pose;
 pub mod posture;
 pub mod problem;
 pub mod robot;
+mod rounding;
 pub mod scene;
 pub mod search;
 pub mod timing;

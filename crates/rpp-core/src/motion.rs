@@ -8,6 +8,7 @@
 use crate::collision::{ClearanceProfile, CollisionChecker, ProfileCaps, MAX_SEGMENTS};
 use crate::config::{Interpolation, MotionCheck, PlannerConfig};
 use crate::robot::kinematics::ik::{nearest_branch, IkSolutions};
+use crate::rounding::ceil_to_i64;
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use std::fmt;
@@ -211,7 +212,7 @@ fn intervals(x: f64) -> usize {
     } else if x >= MAX_INTERVALS as f64 {
         MAX_INTERVALS
     } else {
-        (x - 1e-9).ceil() as usize
+        ceil_to_i64(x - 1e-9) as usize
     }
 }
 

@@ -4,6 +4,7 @@
 //! `ΔRPY = (ix, iy, iz) · 180°/n`, each `i ∈ {-(n-1), …, n}` (eq. 10): `8n³` increments.
 
 use crate::pose::{rpy_to_rotation, wrap_angle};
+use crate::rounding::floor_to_i64;
 use nalgebra::UnitQuaternion;
 use std::collections::HashMap;
 use std::f64::consts::PI;
@@ -184,19 +185,6 @@ impl Seen {
     }
 }
 
-/// `x.floor() as i64` for every `x` (NaN: 0; saturating), without `floor`, a libm call on
-/// baseline x86-64: `x as i64` truncates toward zero (saturating), which is one above the floor
-/// exactly when it lands above `x`.
-#[inline(always)]
-fn floor_to_i64(x: f64) -> i64 {
-    let t = x as i64;
-    if (t as f64) > x {
-        t.saturating_sub(1)
-    } else {
-        t
-    }
-}
-
 /// A multiply–rotate hash (the FxHash recipe) for [`Seen`]'s cell keys: four small integers, so
 /// neither SipHash's resistance to chosen keys nor its cost is needed. Only lookups use it (no
 /// map is iterated), so it cannot change an order.
@@ -344,16 +332,6 @@ mod tests {
     use super::*;
 
     proptest::proptest! {
-        #[test]
-        fn floor_to_i64_is_floor_as_i64(x in proptest::num::f64::ANY, k in -5000i64..5000, ulps in -3i64..=3) {
-            // Any bits (NaN, infinities, huge), and integers and their neighbours, where truncation
-            // and floor part.
-            let near = f64::from_bits((k as f64 / 7.0).to_bits().wrapping_add(ulps as u64));
-            for v in [x, k as f64, near, (k as f64) + f64::EPSILON * ulps as f64] {
-                proptest::prop_assert_eq!(floor_to_i64(v), v.floor() as i64, "{:e}", v);
-            }
-        }
-
         #[test]
         fn seen_finds_what_a_scan_of_all_finds(
             picks in proptest::collection::vec((proptest::array::uniform4(-1.0f64..1.0), 0usize..4, -3i32..=3), 1..60),

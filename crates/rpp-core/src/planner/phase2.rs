@@ -9,6 +9,7 @@ use crate::motion::{cartesian_motion_from_valid, joint_motion, Rejection};
 use crate::pose::pose_from_xyz_rpy;
 use crate::posture::Candidate;
 use crate::robot::Robot;
+use crate::rounding::round_to_i64;
 use nalgebra::{Isometry3, Translation3};
 use rayon::prelude::*;
 use std::sync::OnceLock;
@@ -89,7 +90,7 @@ impl StaticCache {
     fn grid_index(&self, rpy: [f64; 3]) -> usize {
         let two_n = 2 * self.n as i64;
         let step = std::f64::consts::PI / self.n as f64;
-        let k = |a: usize| (((rpy[a] - self.reference[a]) / step).round() as i64).rem_euclid(two_n) as usize;
+        let k = |a: usize| round_to_i64((rpy[a] - self.reference[a]) / step).rem_euclid(two_n) as usize;
         (k(0) * two_n as usize + k(1)) * two_n as usize + k(2)
     }
 

@@ -46,6 +46,7 @@ use crate::error::{Result, RppError};
 use crate::pose::wrap_angle;
 use crate::robot::kinematics::fk::LinkConst;
 use crate::robot::{DhJoint, Robot};
+use crate::rounding::{ceil_to_i64, floor_to_i64, round_to_i64};
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use std::f64::consts::PI;
 
@@ -858,7 +859,7 @@ impl Robot {
                 return Err(i);
             }
             // The equivalents are evenly spaced, so the nearest admissible one is the nearest one clamped.
-            let k = if reference[i].is_finite() { ((reference[i] - q[i]) / (2.0 * PI)).round() as i64 } else { 0 };
+            let k = if reference[i].is_finite() { round_to_i64((reference[i] - q[i]) / (2.0 * PI)) } else { 0 };
             out[i] = q[i] + 2.0 * PI * k.clamp(lo, hi) as f64;
         }
         Ok(out)
@@ -884,10 +885,10 @@ impl Robot {
     /// Range `lo..=hi` of `k` with `q + 2πk` inside the limits of joint `i` (empty when `lo > hi`).
     fn equivalent_range(&self, i: usize, q: f64) -> (i64, i64) {
         let j = &self.joints()[i];
-        let lo = ((j.min - 1e-9 - q) / (2.0 * PI)).ceil();
-        let hi = ((j.max + 1e-9 - q) / (2.0 * PI)).floor();
+        let lo = ceil_to_i64((j.min - 1e-9 - q) / (2.0 * PI));
+        let hi = floor_to_i64((j.max + 1e-9 - q) / (2.0 * PI));
         // Limits are finite (validated), so these are small integers.
-        (lo.clamp(-1e6, 1e6) as i64, hi.clamp(-1e6, 1e6) as i64)
+        (lo.clamp(-1_000_000, 1_000_000), hi.clamp(-1_000_000, 1_000_000))
     }
 }
 
