@@ -11,6 +11,8 @@ const LAYERS: &[(&str, u32)] = &[
     ("error", 0),
     ("config", 0),
     ("pose", 0),
+    // Integer floor, ceil and round without libm calls.
+    ("rounding", 0),
     // Time-optimal path parameterisation (TOTG, SPEC §8.6); joint vectors only, knows no robot.
     ("timing", 1),
     // The arm: DH model, presets, FK, IK, Jacobian.
