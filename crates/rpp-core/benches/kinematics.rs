@@ -15,7 +15,7 @@ use std::hint::black_box;
 const FRESH: usize = 16_384;
 
 /// `atan2` calls of `ik_raw` per pose on random in-limit poses of the paper arm (callgrind's call
-/// count: 400,775 for 20,000 poses), so `atan2_fresh` times the same number of calls per element.
+/// count: 400,775 for 20,000 poses), so `ik_fresh/atan2_x20` times the same number of calls per element.
 const ATAN2_PER_POSE: usize = 20;
 
 fn kinematics(c: &mut Criterion) {

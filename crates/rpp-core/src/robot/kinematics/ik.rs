@@ -294,7 +294,9 @@ fn joint(cs: (f64, f64), offset: f64) -> f64 {
     wrap(cs.1.atan2(cs.0) - offset)
 }
 
-/// [`wrap_angle`] with a fast path for values already in (-π, π] (the common case here).
+/// A joint angle in (-π, π]: a value already there (the common case here) as it is, any other
+/// by [`wrap_angle`]. Not `wrap_angle` itself: its `a + 2π − 2π` moves most negative values in
+/// range by an ulp, and the closed form's angles are defined by this function's bits.
 #[inline(always)]
 fn wrap(x: f64) -> f64 {
     if x > -PI && x <= PI {
